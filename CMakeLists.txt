@@ -1,0 +1,72 @@
+# SPDX-License-Identifier: MIT
+cmake_minimum_required(VERSION 3.21)
+project(tritrace VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+option(TT_NATIVE "Compile everything with -march=native (off: portable, SIMD by run-time dispatch)" OFF)
+option(TT_WERROR "Treat warnings as errors (CI)" OFF)
+option(TT_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
+option(TT_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+set(TT_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
+
+find_package(TBB REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+
+add_library(tritrace_warnings INTERFACE)
+target_compile_options(tritrace_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       $<$<BOOL:${TT_WERROR}>:-Werror>)
+# Identical hits across compilers: no FMA contraction (docs/decisions/0001-fp-contract.md).
+add_library(tritrace_flags INTERFACE)
+target_compile_options(tritrace_flags INTERFACE -ffp-contract=off $<$<BOOL:${TT_NATIVE}>:-march=native>)
+if(TT_SANITIZE)
+  target_compile_options(tritrace_flags INTERFACE -fsanitize=${TT_SANITIZE} -fno-omit-frame-pointer
+                         -fno-sanitize-recover=all)
+  target_link_options(tritrace_flags INTERFACE -fsanitize=${TT_SANITIZE})
+endif()
+
+function(tritrace_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} tritrace_flags PRIVATE ${ARG_PRIVATE_DEPS} tritrace_warnings)
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+# The layers of docs/architecture.md; each links only the ones below it.
+tritrace_library(tritrace_core SOURCES src/core/parallel.cpp src/core/file.cpp PRIVATE_DEPS TBB::tbb)
+tritrace_library(tritrace_geometry SOURCES src/geometry/mesh.cpp DEPS tritrace_core)
+add_subdirectory(src/accel)
+tritrace_library(tritrace_scene SOURCES src/scene/scene.cpp src/scene/accelerators.cpp
+                 DEPS tritrace_accel)
+tritrace_library(tritrace_io SOURCES src/io/obj_reader.cpp src/io/ply_reader.cpp
+                 src/io/mesh_loader.cpp src/io/ray_file.cpp DEPS tritrace_geometry)
+tritrace_library(tritrace_render SOURCES src/render/camera.cpp src/render/image.cpp
+                 src/render/headlight.cpp DEPS tritrace_scene)
+
+add_library(tritrace INTERFACE)
+target_link_libraries(tritrace INTERFACE tritrace_render tritrace_io)
+
+add_executable(tritrace_cli src/cli/main.cpp src/cli/options.cpp src/cli/scene_setup.cpp
+               src/cli/render_command.cpp src/cli/trace_command.cpp src/cli/info_command.cpp)
+set_target_properties(tritrace_cli PROPERTIES OUTPUT_NAME tritrace)
+target_link_libraries(tritrace_cli PRIVATE tritrace CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
+                      tritrace_warnings)
+install(TARGETS tritrace_cli RUNTIME DESTINATION bin)
+
+if(TT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TT_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,24 @@
+// SPDX-License-Identifier: MIT
+// Whole-file reads and atomic writes: outputs appear complete or not at all.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <tritrace/core/error.h>
+
+namespace tritrace {
+
+/// Reads a whole file. Errors (missing, unreadable, a directory, larger than `max_bytes`) name
+/// the path.
+Expected<std::vector<char>> read_file(const std::string& path,
+                                      std::size_t max_bytes = std::size_t(1) << 40);
+
+/// Writes `bytes` to a temporary file beside `path`, flushes it to disk and renames it over
+/// `path`. On any failure the temporary is removed and an existing `path` is left untouched.
+Expected<void> write_file_atomically(const std::string& path, std::span<const std::uint8_t> bytes);
+
+} // namespace tritrace

@@ -1,0 +1,37 @@
+// SPDX-License-Identifier: MIT
+// Image: linear RGB float pixels, and writers for PNG, PPM and PFM.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <tritrace/core/error.h>
+#include <tritrace/math/vec3.h>
+
+namespace tritrace {
+
+/// Row-major linear RGB, row 0 at the top.
+struct Image {
+    int width = 0;
+    int height = 0;
+    std::vector<Vec3> pixels;
+
+    Image() = default;
+    Image(int w, int h) : width(w), height(h), pixels(static_cast<std::size_t>(w) * h) {}
+    Vec3& at(int x, int y) { return pixels[static_cast<std::size_t>(y) * width + x]; }
+    const Vec3& at(int x, int y) const { return pixels[static_cast<std::size_t>(y) * width + x]; }
+};
+
+/// Writes the image, choosing the format by extension: .png (8-bit sRGB), .ppm (binary P6, 8-bit
+/// sRGB) or .pfm (32-bit float, linear). The file is written atomically.
+Expected<void> write_image(const std::string& path, const Image& image);
+
+/// Reads a .pfm or .ppm written by write_image (used by tests to compare with goldens); PPM
+/// pixels are converted back from sRGB.
+Expected<Image> read_image(const std::string& path);
+
+/// sRGB transfer function of a linear value, clamped to [0, 1].
+float linear_to_srgb(float x) noexcept;
+float srgb_to_linear(float x) noexcept;
+
+} // namespace tritrace

@@ -1,0 +1,88 @@
+// SPDX-License-Identifier: MIT
+// Scene: a mesh plus the accelerator built over it; what every tool traces against.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string_view>
+
+#include <tritrace/geometry/hit.h>
+#include <tritrace/geometry/kernels.h>
+#include <tritrace/geometry/mesh.h>
+#include <tritrace/geometry/ray.h>
+
+namespace tritrace {
+
+/// Which acceleration structure answers queries.
+enum class AccelKind { Bvh, BruteForce };
+
+constexpr std::string_view to_string(AccelKind a) noexcept {
+    return a == AccelKind::Bvh ? "bvh" : "brute";
+}
+constexpr std::optional<AccelKind> parse_accel_kind(std::string_view s) noexcept {
+    if (s == "bvh")
+        return AccelKind::Bvh;
+    if (s == "brute")
+        return AccelKind::BruteForce;
+    return std::nullopt;
+}
+
+struct SceneOptions {
+    AccelKind accel = AccelKind::Bvh;
+    KernelKind kernel = KernelKind::Watertight;
+};
+
+namespace detail {
+/// What an accelerator provides to Scene. Implementations live in src/scene/.
+class Accelerator {
+public:
+    virtual ~Accelerator() = default;
+    virtual Hit intersect(const Ray& ray, Query q) const noexcept = 0;
+    /// Bytes of the structure: nodes, triangle records and indices (not the mesh itself).
+    virtual std::size_t memory_bytes() const noexcept = 0;
+};
+} // namespace detail
+
+/// A mesh and its accelerator. Construction builds the accelerator (in parallel where it can);
+/// afterwards every query is const, noexcept and safe to call from any number of threads.
+/// Invalid rays (see is_valid()) miss. Results are identical for any thread count.
+class Scene {
+public:
+    /// Takes the mesh; throws std::out_of_range if a triangle indexes a missing vertex.
+    explicit Scene(TriangleMesh mesh, const SceneOptions& options = {});
+    ~Scene();
+    Scene(Scene&&) noexcept;
+    Scene& operator=(Scene&&) noexcept;
+
+    const TriangleMesh& mesh() const noexcept { return mesh_; }
+    const SceneOptions& options() const noexcept { return options_; }
+    /// Wall-clock milliseconds the accelerator took to build.
+    double build_ms() const noexcept { return build_ms_; }
+    std::size_t accel_memory_bytes() const noexcept { return accel_->memory_bytes(); }
+
+    /// Closest hit in [t_min, t_max] (Query::Closest), or any hit there (Query::AnyHit).
+    Hit intersect(const Ray& ray, Query q = Query::Closest) const noexcept {
+        return accel_->intersect(ray, q);
+    }
+    /// True when anything is hit in [t_min, t_max].
+    bool occluded(const Ray& ray) const noexcept {
+        return accel_->intersect(ray, Query::AnyHit).found();
+    }
+
+    /// Batch queries, multi-threaded with work split dynamically; hits[i] answers rays[i].
+    /// Throws std::invalid_argument when the spans differ in size.
+    void intersect(std::span<const Ray> rays, std::span<Hit> hits,
+                   Query q = Query::Closest) const;
+    /// occluded[i] = 1 when rays[i] is blocked, else 0.
+    void occluded(std::span<const Ray> rays, std::span<std::uint8_t> occluded) const;
+
+private:
+    TriangleMesh mesh_;
+    SceneOptions options_;
+    std::unique_ptr<detail::Accelerator> accel_;
+    double build_ms_ = 0;
+};
+
+} // namespace tritrace

@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: MIT
+// Private: the subcommands' arguments, option registration and entry points.
+#pragma once
+
+#include <tritrace/core/error.h>
+#include <tritrace/math/vec3.h>
+
+#include <optional>
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace tritrace::cli {
+
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitUsage = 2;
+inline constexpr int kExitInterrupted = 130;
+
+struct AccelArgs {
+    std::string accel = "bvh";
+    std::string kernel = "watertight";
+    unsigned threads = 0; ///< 0 = all hardware threads
+};
+
+struct RenderArgs {
+    std::string scene, output;
+    int width = 512, height = 512;
+    std::optional<Vec3> eye, target, up;
+    float fov = 45.0f;
+    bool quiet = false;
+    AccelArgs accel;
+};
+
+struct TraceArgs {
+    std::string scene, rays, output;
+    bool occlusion = false;
+    int repeat = 1;
+    AccelArgs accel;
+};
+
+struct InfoArgs {
+    std::string scene;
+    bool json = false;
+};
+
+void add_render_options(CLI::App& app, RenderArgs& args);
+void add_trace_options(CLI::App& app, TraceArgs& args);
+void add_info_options(CLI::App& app, InfoArgs& args);
+
+int run_render(const RenderArgs& args);
+int run_trace(const TraceArgs& args);
+int run_info(const InfoArgs& args);
+
+/// Prints "tritrace: error: <error>" to stderr and returns kExitFailure.
+int report(const Error& error);
+
+} // namespace tritrace::cli

@@ -1,0 +1,104 @@
+// SPDX-License-Identifier: MIT
+// Option registration shared by the subcommands, with validators for vectors and names.
+#include "commands.h"
+
+#include <tritrace/geometry/kernels.h>
+#include <tritrace/scene/scene.h>
+
+#include <CLI/CLI.hpp>
+#include <fmt/core.h>
+
+#include <charconv>
+#include <cmath>
+
+namespace tritrace::cli {
+
+namespace {
+
+/// Parses "x,y,z" into a finite vector.
+bool parse_vec3(const std::string& s, Vec3& out) {
+    const char* p = s.data();
+    const char* end = s.data() + s.size();
+    for (int k = 0; k < 3; ++k) {
+        if (p < end && *p == '+')
+            ++p;
+        float v;
+        const auto r = std::from_chars(p, end, v);
+        if (r.ec != std::errc() || !std::isfinite(v))
+            return false;
+        out[k] = v;
+        p = r.ptr;
+        if (k < 2) {
+            if (p >= end || *p != ',')
+                return false;
+            ++p;
+        }
+    }
+    return p == end;
+}
+
+void add_vec3_option(CLI::App& app, const std::string& name, std::optional<Vec3>& target,
+                     const std::string& help) {
+    app.add_option_function<std::string>(
+           name,
+           [&target, name](const std::string& s) {
+               Vec3 v;
+               if (!parse_vec3(s, v))
+                   throw CLI::ValidationError(name, "expected x,y,z with three finite numbers, got '" + s + "'");
+               target = v;
+           },
+           help)
+        ->type_name("X,Y,Z");
+}
+
+void add_accel_options(CLI::App& app, AccelArgs& a) {
+    app.add_option("--accel", a.accel, "Acceleration structure: bvh or brute (the oracle)")
+        ->check(CLI::IsMember({"bvh", "brute"}))
+        ->capture_default_str();
+    app.add_option("--kernel", a.kernel, "Ray-triangle test: watertight, moller or seed")
+        ->check(CLI::IsMember({"watertight", "moller", "seed"}))
+        ->capture_default_str();
+    app.add_option("--threads", a.threads, "Worker threads (0 = all hardware threads)")
+        ->check(CLI::Range(0u, 4096u))
+        ->capture_default_str();
+}
+
+} // namespace
+
+void add_render_options(CLI::App& app, RenderArgs& a) {
+    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
+    app.add_option("-o,--output", a.output, "Output image (.png, .ppm or .pfm)")->required();
+    app.add_option("--width", a.width, "Image width in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
+    app.add_option("--height", a.height, "Image height in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
+    add_vec3_option(app, "--eye", a.eye, "Camera position (default: framed from the scene bounds)");
+    add_vec3_option(app, "--target", a.target, "Point the camera looks at (default: scene centre)");
+    add_vec3_option(app, "--up", a.up, "Up direction (default: 0,1,0)");
+    app.add_option("--fov", a.fov, "Vertical field of view in degrees")
+        ->check(CLI::Range(0.01f, 179.9f))
+        ->capture_default_str();
+    app.add_flag("-q,--quiet", a.quiet, "No progress output");
+    add_accel_options(app, a.accel);
+}
+
+void add_trace_options(CLI::App& app, TraceArgs& a) {
+    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
+    app.add_option("rays", a.rays, "Ray file (.rays, see docs/formats.md)")->required();
+    app.add_option("-o,--output", a.output, "Hit file to write (.hits)")->required();
+    app.add_flag("--occlusion", a.occlusion, "Any-hit queries: is anything hit in [t_min, t_max]?");
+    app.add_option("--repeat", a.repeat, "Trace K times and report the median time")
+        ->check(CLI::Range(1, 1000))
+        ->capture_default_str();
+    add_accel_options(app, a.accel);
+}
+
+void add_info_options(CLI::App& app, InfoArgs& a) {
+    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
+    app.add_flag("--json", a.json, "Print one JSON object instead of text");
+}
+
+int report(const Error& error) {
+    fmt::print(stderr, "tritrace: error: {}\n", error.to_string());
+    return kExitFailure;
+}
+
+} // namespace tritrace::cli

@@ -1,0 +1,21 @@
+// SPDX-License-Identifier: MIT
+// Private: load a scene file and build it with the accelerator the options name.
+#pragma once
+
+#include "commands.h"
+
+#include <tritrace/scene/scene.h>
+
+#include <memory>
+
+namespace tritrace::cli {
+
+struct LoadedScene {
+    std::unique_ptr<Scene> scene;
+    double load_ms = 0;
+};
+
+/// Loads the mesh (errors name file and line) and builds the accelerator.
+Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel);
+
+} // namespace tritrace::cli

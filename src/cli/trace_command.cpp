@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: MIT
+// `tritrace trace`: batch queries from a .rays file into a .hits file, with timings.
+#include "commands.h"
+#include "scene_setup.h"
+
+#include <tritrace/core/parallel.h>
+#include <tritrace/core/timer.h>
+#include <tritrace/io/ray_file.h>
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <vector>
+
+namespace tritrace::cli {
+
+int run_trace(const TraceArgs& a) {
+    auto rays = read_rays(a.rays);
+    if (!rays)
+        return report(rays.error());
+    auto loaded = load_scene(a.scene, a.accel);
+    if (!loaded)
+        return report(loaded.error());
+    const Scene& scene = *loaded->scene;
+
+    std::vector<Hit> hits(rays->size());
+    std::vector<double> times;
+    const Query q = a.occlusion ? Query::AnyHit : Query::Closest;
+    with_thread_limit(a.accel.threads, [&] {
+        for (int k = 0; k < a.repeat; ++k) {
+            Timer timer;
+            scene.intersect(*rays, hits, q);
+            times.push_back(timer.elapsed_ms());
+        }
+    });
+    std::sort(times.begin(), times.end());
+    const double median = times.size() % 2 ? times[times.size() / 2]
+                                           : 0.5 * (times[times.size() / 2 - 1] + times[times.size() / 2]);
+    if (auto w = write_hits(a.output, hits); !w)
+        return report(w.error());
+    const auto found = std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.found(); });
+    const unsigned threads = a.accel.threads ? a.accel.threads : hardware_threads();
+    const nlohmann::json report_line = {
+        {"triangles", scene.mesh().triangle_count()},
+        {"rays", rays->size()},
+        {"hits", found},
+        {"query", a.occlusion ? "occlusion" : "closest"},
+        {"accel", a.accel.accel},
+        {"kernel", a.accel.kernel},
+        {"threads", threads},
+        {"repeat", a.repeat},
+        {"load_ms", loaded->load_ms},
+        {"build_ms", scene.build_ms()},
+        {"trace_ms", median},
+        {"mrays_per_s", median > 0 ? double(rays->size()) / (median * 1e3) : 0.0},
+        {"accel_bytes", scene.accel_memory_bytes()},
+        {"bytes_per_triangle", scene.mesh().triangle_count()
+                                   ? double(scene.accel_memory_bytes()) / double(scene.mesh().triangle_count())
+                                   : 0.0}};
+    fmt::print("{}\n", report_line.dump());
+    return 0;
+}
+
+} // namespace tritrace::cli

@@ -1,0 +1,105 @@
+// SPDX-License-Identifier: MIT
+// read_file and write_file_atomically on POSIX file descriptors.
+#include <tritrace/core/file.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace tritrace {
+
+namespace {
+Error errno_error(const std::string& path, const char* what) {
+    return Error{path, 0, 0, std::string(what) + ": " + std::strerror(errno)};
+}
+} // namespace
+
+Expected<std::vector<char>> read_file(const std::string& path, std::size_t max_bytes) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return errno_error(path, "cannot open");
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) {
+        Error e = errno_error(path, "cannot stat");
+        ::close(fd);
+        return e;
+    }
+    if (S_ISDIR(st.st_mode)) {
+        ::close(fd);
+        return Error{path, 0, 0, "is a directory"};
+    }
+    if (static_cast<std::size_t>(st.st_size) > max_bytes) {
+        ::close(fd);
+        return Error{path, 0, 0,
+                     "file is " + std::to_string(st.st_size) + " bytes, over the limit of " +
+                         std::to_string(max_bytes)};
+    }
+    std::vector<char> data;
+    data.reserve(static_cast<std::size_t>(st.st_size) + 1);
+    char buf[1 << 16];
+    for (;;) {
+        const ssize_t n = ::read(fd, buf, sizeof buf);
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            Error e = errno_error(path, "read failed");
+            ::close(fd);
+            return e;
+        }
+        if (n == 0)
+            break;
+        if (data.size() + static_cast<std::size_t>(n) > max_bytes) {
+            ::close(fd);
+            return Error{path, 0, 0, "file is over the limit of " + std::to_string(max_bytes) +
+                                         " bytes"};
+        }
+        data.insert(data.end(), buf, buf + n);
+    }
+    ::close(fd);
+    return data;
+}
+
+Expected<void> write_file_atomically(const std::string& path, std::span<const std::uint8_t> bytes) {
+    std::string tmpl = path + ".tmp.XXXXXX";
+    const int fd = ::mkstemp(tmpl.data());
+    if (fd < 0)
+        return errno_error(path, "cannot create temporary file");
+    auto fail = [&](const char* what) {
+        Error e = errno_error(path, what);
+        ::close(fd);
+        ::unlink(tmpl.c_str());
+        return e;
+    };
+    std::size_t done = 0;
+    while (done < bytes.size()) {
+        const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            return fail("write failed");
+        }
+        done += static_cast<std::size_t>(n);
+    }
+    // mkstemp creates 0600; give the result the usual permissions for a new file.
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    ::fchmod(fd, 0666 & ~mask);
+    if (::fsync(fd) != 0)
+        return fail("fsync failed");
+    if (::close(fd) != 0) {
+        Error e = errno_error(path, "close failed");
+        ::unlink(tmpl.c_str());
+        return e;
+    }
+    if (::rename(tmpl.c_str(), path.c_str()) != 0) {
+        Error e = errno_error(path, "cannot rename temporary file into place");
+        ::unlink(tmpl.c_str());
+        return e;
+    }
+    return {};
+}
+
+} // namespace tritrace

@@ -1,0 +1,26 @@
+// SPDX-License-Identifier: MIT
+// load_mesh: read the file, pick the parser by extension.
+#include <tritrace/io/mesh_io.h>
+
+#include <tritrace/core/file.h>
+
+#include <algorithm>
+#include <cctype>
+
+namespace tritrace {
+
+Expected<TriangleMesh> load_mesh(const std::string& path, const LoadLimits& limits) {
+    const std::size_t dot = path.find_last_of('.');
+    std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+    if (ext != "obj" && ext != "ply")
+        return Error{path, 0, 0, "unknown scene format (expected .obj or .ply)"};
+    auto bytes = read_file(path, limits.max_file_bytes);
+    if (!bytes)
+        return bytes.error();
+    const std::string_view view(bytes->data(), bytes->size());
+    return ext == "obj" ? parse_obj(view, path) : parse_ply(view, path);
+}
+
+} // namespace tritrace

@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: MIT
+// Scene: picks and builds the accelerator, and runs batch queries in parallel.
+#include <tritrace/scene/scene.h>
+
+#include "accelerators.h"
+
+#include <tritrace/core/parallel.h>
+#include <tritrace/core/timer.h>
+
+#include <stdexcept>
+
+namespace tritrace {
+
+Scene::Scene(TriangleMesh mesh, const SceneOptions& options)
+    : mesh_(std::move(mesh))
+    , options_(options) {
+    mesh_.validate();
+    Timer timer;
+    accel_ = detail::make_accelerator(mesh_, options_);
+    build_ms_ = timer.elapsed_ms();
+}
+
+Scene::~Scene() = default;
+Scene::Scene(Scene&&) noexcept = default;
+Scene& Scene::operator=(Scene&&) noexcept = default;
+
+namespace {
+// Rays per task: big enough to amortise scheduling, small enough to balance incoherent work.
+constexpr std::size_t kBatchGrain = 256;
+} // namespace
+
+void Scene::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const {
+    if (rays.size() != hits.size())
+        throw std::invalid_argument("Scene::intersect: rays and hits differ in size");
+    parallel_for(rays.size(), kBatchGrain, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i)
+            hits[i] = accel_->intersect(rays[i], q);
+    });
+}
+
+void Scene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> occluded) const {
+    if (rays.size() != occluded.size())
+        throw std::invalid_argument("Scene::occluded: rays and occluded differ in size");
+    parallel_for(rays.size(), kBatchGrain, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i)
+            occluded[i] = accel_->intersect(rays[i], Query::AnyHit).found() ? 1 : 0;
+    });
+}
+
+} // namespace tritrace
