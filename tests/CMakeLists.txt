@@ -19,3 +19,4 @@ function(tt_test name)
 endfunction()
 
 tt_test(geometry_test SOURCES geometry/kernel_test.cpp)
+tt_test(io_test SOURCES io/loader_test.cpp)

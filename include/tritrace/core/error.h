@@ -20,11 +20,14 @@ struct Error {
     /// "path:line: message" (or "path: message" when there is no line), as the CLI prints it.
     std::string to_string() const {
         std::string s = path;
-        if (line > 0)
-            s += ":" + std::to_string(line);
+        if (line > 0) {
+            s.push_back(':');
+            s.append(std::to_string(line));
+        }
         if (!s.empty())
-            s += ": ";
-        return s + message;
+            s.append(": ");
+        s.append(message);
+        return s;
     }
 };
 
