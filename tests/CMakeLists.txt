@@ -20,3 +20,4 @@ endfunction()
 
 tt_test(geometry_test SOURCES geometry/kernel_test.cpp)
 tt_test(io_test SOURCES io/loader_test.cpp)
+tt_test(accel_test SOURCES accel/bvh_test.cpp)

@@ -1,2 +1,20 @@
 # SPDX-License-Identifier: MIT
-tritrace_library(tritrace_accel SOURCES placeholder_accel.cpp DEPS tritrace_geometry)
+# The BVH. Traversal is compiled once per instruction set, each file with its own flags, and
+# picked at run time from the CPU (bvh.cpp); the scalar file is the portable reference.
+set(accel_sources sah_builder.cpp collapse.cpp bvh.cpp bvh_io.cpp traverse_scalar.cpp)
+include(CheckCXXSourceCompiles)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  set(TT_HAVE_X86_SIMD ON)
+  list(APPEND accel_sources traverse_avx2.cpp traverse_avx512.cpp)
+  set_source_files_properties(traverse_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
+  set_source_files_properties(traverse_avx512.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mavx512f;-mavx512vl")
+endif()
+option(TT_SIMD "Build the AVX2/AVX-512 traversal paths (x86-64 only)" ON)
+if(NOT TT_SIMD)
+  set(TT_HAVE_X86_SIMD OFF)
+  list(REMOVE_ITEM accel_sources traverse_avx2.cpp traverse_avx512.cpp)
+endif()
+tritrace_library(tritrace_accel SOURCES ${accel_sources} DEPS tritrace_geometry PRIVATE_DEPS TBB::tbb)
+if(TT_HAVE_X86_SIMD)
+  target_compile_definitions(tritrace_accel PRIVATE TT_HAVE_X86_SIMD=1)
+endif()

@@ -3,6 +3,8 @@
 #include "accelerators.h"
 
 #include <tritrace/accel/brute_force.h>
+#include <tritrace/accel/bvh.h>
+#include <tritrace/accel/traverse.h>
 
 namespace tritrace::detail {
 namespace {
@@ -23,6 +25,50 @@ private:
     BruteForce<Kernel, float> brute_;
 };
 
+/// The BVH with its built-in SIMD watertight test.
+class BvhAccel final : public Accelerator {
+public:
+    explicit BvhAccel(const TriangleMesh& mesh) : bvh_(Bvh::build(mesh)) {}
+    Hit intersect(const Ray& ray, Query q) const noexcept override { return bvh_.intersect(ray, q); }
+    void intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const override {
+        bvh_.intersect(rays, hits, q);
+    }
+    std::size_t memory_bytes() const noexcept override { return bvh_.memory_bytes(); }
+
+private:
+    Bvh bvh_;
+};
+
+/// The same BVH walked by the generic traversal with another kernel's per-triangle records
+/// (for measuring kernels in one tree; not SIMD).
+template <template <typename> class Kernel>
+class BvhKernelAccel final : public Accelerator {
+public:
+    explicit BvhKernelAccel(const TriangleMesh& mesh) : bvh_(Bvh::build(mesh)) {
+        records_.reserve(mesh.triangle_count());
+        for (std::size_t i = 0; i < mesh.triangle_count(); ++i) {
+            const auto c = mesh.corners(i);
+            records_.push_back(Kernel<float>::prepare(c[0], c[1], c[2]));
+        }
+    }
+    Hit intersect(const Ray& ray, Query q) const noexcept override {
+        const auto rd = Kernel<float>::prepare(ray);
+        auto test = [&](std::uint32_t prim, float t_max, Crossing<float>& c) {
+            return Kernel<float>::intersect(records_[prim], ray, rd, t_max, c);
+        };
+        return q == Query::Closest ? traverse<Query::Closest>(bvh_, ray, test)
+                                   : traverse<Query::AnyHit>(bvh_, ray, test);
+    }
+    std::size_t memory_bytes() const noexcept override {
+        return bvh_.nodes().size_bytes() + bvh_.packets().size() * 4 * sizeof(std::uint32_t) +
+               records_.size() * sizeof(typename Kernel<float>::Record);
+    }
+
+private:
+    Bvh bvh_;
+    std::vector<typename Kernel<float>::Record> records_;
+};
+
 std::unique_ptr<Accelerator> make_brute_force(const TriangleMesh& mesh, KernelKind kernel) {
     switch (kernel) {
     case KernelKind::Moller: return std::make_unique<BruteForceAccel<MollerKernel>>(mesh);
@@ -36,7 +82,14 @@ std::unique_ptr<Accelerator> make_brute_force(const TriangleMesh& mesh, KernelKi
 
 std::unique_ptr<Accelerator> make_accelerator(const TriangleMesh& mesh,
                                               const SceneOptions& options) {
-    return make_brute_force(mesh, options.kernel);
+    if (options.accel == AccelKind::BruteForce)
+        return make_brute_force(mesh, options.kernel);
+    switch (options.kernel) {
+    case KernelKind::Moller: return std::make_unique<BvhKernelAccel<MollerKernel>>(mesh);
+    case KernelKind::Seed: return std::make_unique<BvhKernelAccel<SeedKernel>>(mesh);
+    case KernelKind::Watertight: break;
+    }
+    return std::make_unique<BvhAccel>(mesh);
 }
 
 } // namespace tritrace::detail

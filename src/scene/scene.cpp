@@ -33,8 +33,7 @@ void Scene::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) c
     if (rays.size() != hits.size())
         throw std::invalid_argument("Scene::intersect: rays and hits differ in size");
     parallel_for(rays.size(), kBatchGrain, [&](std::size_t b, std::size_t e) {
-        for (std::size_t i = b; i < e; ++i)
-            hits[i] = accel_->intersect(rays[i], q);
+        accel_->intersect(rays.subspan(b, e - b), hits.subspan(b, e - b), q);
     });
 }
 

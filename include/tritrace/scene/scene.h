@@ -40,6 +40,11 @@ class Accelerator {
 public:
     virtual ~Accelerator() = default;
     virtual Hit intersect(const Ray& ray, Query q) const noexcept = 0;
+    /// A range of rays on the calling thread; the default loops over intersect().
+    virtual void intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const {
+        for (std::size_t i = 0; i < rays.size(); ++i)
+            hits[i] = intersect(rays[i], q);
+    }
     /// Bytes of the structure: nodes, triangle records and indices (not the mesh itself).
     virtual std::size_t memory_bytes() const noexcept = 0;
 };

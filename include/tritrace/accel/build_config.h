@@ -1,0 +1,33 @@
+// SPDX-License-Identifier: MIT
+// BvhBuildConfig: how a BVH is built (quality preset, SAH constants, leaf size, progress).
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <stdexcept>
+
+namespace tritrace {
+
+/// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16, High 64.
+/// Spatial splits are not implemented yet (High only bins more finely).
+enum class BuildQuality { Fast, Medium, High };
+
+struct BvhBuildConfig {
+    BuildQuality quality = BuildQuality::Medium;
+    /// Most triangles in one leaf (1..16). Leaves are stored as packets of 4 triangles, so 4 or
+    /// 8 fill the SIMD lanes.
+    std::size_t max_leaf_size = 4;
+    /// SAH cost of visiting a node, relative to one triangle test.
+    float traversal_cost = 1.0f;
+    /// Called from the building thread with the fraction of primitives placed so far (0..1).
+    /// Returning false cancels the build, which then throws BuildCancelled.
+    std::function<bool(float)> progress;
+};
+
+/// Thrown by Bvh::build() when the progress callback asked to stop.
+class BuildCancelled : public std::runtime_error {
+public:
+    BuildCancelled() : std::runtime_error("BVH build cancelled") {}
+};
+
+} // namespace tritrace

@@ -1,0 +1,100 @@
+// SPDX-License-Identifier: MIT
+// Bvh: an 8-wide BVH over a triangle mesh with SIMD traversal chosen at run time.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <tritrace/accel/build_config.h>
+#include <tritrace/accel/bvh_node.h>
+#include <tritrace/core/error.h>
+#include <tritrace/geometry/hit.h>
+#include <tritrace/geometry/mesh.h>
+#include <tritrace/geometry/ray.h>
+
+namespace tritrace {
+
+/// Which traversal code runs. Every path gives bit-identical hits (see docs/architecture.md).
+enum class SimdPath { Scalar, Avx2, Avx512 };
+
+constexpr std::string_view to_string(SimdPath p) noexcept {
+    return p == SimdPath::Scalar ? "scalar" : p == SimdPath::Avx2 ? "avx2" : "avx512";
+}
+/// True when this build contains the path and this CPU can run it.
+bool simd_path_supported(SimdPath path) noexcept;
+/// The fastest supported path, unless the environment variable TT_SIMD names another
+/// ("scalar", "avx2", "avx512"), which is then used if supported.
+SimdPath default_simd_path() noexcept;
+
+/// Shape and size of a built BVH.
+struct BvhStats {
+    std::size_t nodes = 0;         ///< 8-wide inner nodes
+    std::size_t leaves = 0;        ///< leaf references
+    std::size_t packets = 0;       ///< 4-triangle packets
+    std::size_t triangles = 0;     ///< triangles stored (degenerate ones are left out)
+    std::size_t max_depth = 0;     ///< in wide nodes, the root counts 1
+    double sah_cost = 0;           ///< expected node + packet tests for a random ray hitting the root box
+    std::size_t memory_bytes = 0;  ///< nodes + packets
+};
+
+/// An 8-wide BVH with leaves of 4-triangle packets and the watertight ray-triangle test
+/// (Woop et al. 2013). Built by top-down binned SAH into a binary tree, then collapsed.
+/// Queries are const, noexcept and thread-safe; their results are bit-identical to
+/// BruteForce<WatertightKernel, float> (same t, u, v; ties in t go to the lower triangle id),
+/// whatever the SIMD path or thread count.
+class Bvh {
+public:
+    /// An empty BVH: every query misses.
+    Bvh() = default;
+
+    /// Builds over `mesh` (validated first: throws std::out_of_range on a bad index). Degenerate
+    /// triangles are left out, as no ray can hit them. Parallel; throws BuildCancelled if the
+    /// progress callback asks to stop.
+    static Bvh build(const TriangleMesh& mesh, const BvhBuildConfig& config = {});
+
+    /// Closest hit (or, with Query::AnyHit, the first hit found) in [t_min, t_max].
+    Hit intersect(const Ray& ray, Query q = Query::Closest) const noexcept;
+    bool occluded(const Ray& ray) const noexcept { return intersect(ray, Query::AnyHit).found(); }
+    /// The same for a range of rays, on the calling thread (Scene splits batches across threads).
+    /// Throws std::invalid_argument when the spans differ in size.
+    void intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q = Query::Closest) const;
+
+    /// Recomputes triangle data and boxes after vertices moved; the topology (triangle list)
+    /// must be the one built from. The tree is kept, so its quality falls with large motion.
+    /// Throws std::invalid_argument when the mesh differs in triangle count.
+    void refit(const TriangleMesh& mesh);
+
+    /// Writes the BVH to a versioned binary file (atomically).
+    Expected<void> save(const std::string& path) const;
+    /// Reads a file written by save(); fails unless magic, version, sizes and the hash of `mesh`
+    /// match, so a BVH is never used with a mesh it was not built for.
+    static Expected<Bvh> load(const std::string& path, const TriangleMesh& mesh);
+
+    BvhStats stats() const;
+    std::size_t memory_bytes() const noexcept {
+        return nodes_.size() * sizeof(Bvh8Node) + packets_.size() * sizeof(TriPacket4);
+    }
+    std::span<const Bvh8Node> nodes() const noexcept { return nodes_; }
+    std::span<const TriPacket4> packets() const noexcept { return packets_; }
+    NodeRef root() const noexcept { return root_; }
+
+    SimdPath simd_path() const noexcept { return path_; }
+    /// Chooses the traversal code; throws std::invalid_argument if it is not supported here.
+    void set_simd_path(SimdPath path);
+
+    /// 64-bit FNV-1a hash of the mesh's vertices and triangles, as stored by save().
+    static std::uint64_t mesh_hash(const TriangleMesh& mesh) noexcept;
+
+private:
+    std::vector<Bvh8Node> nodes_;
+    std::vector<TriPacket4> packets_;
+    NodeRef root_;
+    std::uint64_t mesh_hash_ = 0;
+    std::uint32_t triangle_count_ = 0; ///< of the mesh built from, degenerate ones included
+    SimdPath path_ = default_simd_path();
+};
+
+} // namespace tritrace

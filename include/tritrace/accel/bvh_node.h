@@ -1,0 +1,47 @@
+// SPDX-License-Identifier: MIT
+// The BVH's memory layout: 8-wide nodes of SoA child boxes, and leaves as packets of 4 triangles.
+#pragma once
+
+#include <cstdint>
+
+namespace tritrace {
+
+/// A reference to a child: an inner node, a leaf (a run of triangle packets) or nothing.
+/// Leaf: bit 31 set, bits 27..30 hold the packet count minus one (1..16 packets), bits 0..26 the
+/// first packet. Inner: the node index (< 2^31).
+struct NodeRef {
+    std::uint32_t bits = kEmpty;
+
+    static constexpr std::uint32_t kEmpty = 0xFFFFFFFFu;
+    static constexpr std::uint32_t kLeafBit = 0x80000000u;
+    static constexpr std::uint32_t kMaxFirstPacket = (1u << 27) - 2; // keeps kEmpty unambiguous
+
+    static constexpr NodeRef inner(std::uint32_t node) { return {node}; }
+    static constexpr NodeRef leaf(std::uint32_t first_packet, std::uint32_t packet_count) {
+        return {kLeafBit | ((packet_count - 1) << 27) | first_packet};
+    }
+    constexpr bool empty() const { return bits == kEmpty; }
+    constexpr bool is_leaf() const { return (bits & kLeafBit) != 0; }
+    constexpr std::uint32_t node() const { return bits; }
+    constexpr std::uint32_t first_packet() const { return bits & ((1u << 27) - 1); }
+    constexpr std::uint32_t packet_count() const { return ((bits >> 27) & 0xFu) + 1; }
+};
+
+/// Eight child boxes stored axis by axis so one SIMD load gets one bound of all children. An
+/// unused slot has lo = +inf and hi = -inf, which no ray can enter. 224 bytes.
+struct alignas(32) Bvh8Node {
+    float lo_x[8], hi_x[8], lo_y[8], hi_y[8], lo_z[8], hi_z[8];
+    NodeRef child[8];
+};
+static_assert(sizeof(Bvh8Node) == 224);
+
+/// Four triangles by corner, axis and lane: p[corner][axis][lane]. These are the input
+/// vertices unchanged, which the watertight test needs. An unused lane has NaN corners and prim
+/// kInvalidPrim; it never hits. 160 bytes.
+struct alignas(16) TriPacket4 {
+    float p[3][3][4];
+    std::uint32_t prim[4];
+};
+static_assert(sizeof(TriPacket4) == 160);
+
+} // namespace tritrace

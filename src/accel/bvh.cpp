@@ -1,0 +1,257 @@
+// SPDX-License-Identifier: MIT
+// Bvh: build (SAH + collapse), run-time choice of the traversal code, refit and statistics.
+#include <tritrace/accel/bvh.h>
+
+#include "collapse.h"
+#include "sah_builder.h"
+#include "traverse.h"
+
+#include <tbb/parallel_for.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+namespace tritrace {
+
+namespace {
+
+bool cpu_has(SimdPath p) noexcept {
+#if defined(TT_HAVE_X86_SIMD)
+    __builtin_cpu_init();
+    switch (p) {
+    case SimdPath::Scalar: return true;
+    case SimdPath::Avx2: return __builtin_cpu_supports("avx2");
+    case SimdPath::Avx512:
+        return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("avx512f") &&
+               __builtin_cpu_supports("avx512vl");
+    }
+    return false;
+#else
+    return p == SimdPath::Scalar;
+#endif
+}
+
+detail::TraverseFn traverse_fn(SimdPath p) noexcept {
+#if defined(TT_HAVE_X86_SIMD)
+    if (p == SimdPath::Avx512)
+        return detail::traverse_avx512;
+    if (p == SimdPath::Avx2)
+        return detail::traverse_avx2;
+#endif
+    (void)p;
+    return detail::traverse_scalar;
+}
+
+} // namespace
+
+bool simd_path_supported(SimdPath path) noexcept { return cpu_has(path); }
+
+SimdPath default_simd_path() noexcept {
+    static const SimdPath chosen = [] {
+        if (const char* env = std::getenv("TT_SIMD")) {
+            for (SimdPath p : {SimdPath::Scalar, SimdPath::Avx2, SimdPath::Avx512})
+                if (to_string(p) == env && cpu_has(p))
+                    return p;
+        }
+        // AVX-512 measured no faster than AVX2 for single rays here (docs/benchmarks.md), and it
+        // can lower clocks on some CPUs: AVX2 first.
+        for (SimdPath p : {SimdPath::Avx2, SimdPath::Avx512})
+            if (cpu_has(p))
+                return p;
+        return SimdPath::Scalar;
+    }();
+    return chosen;
+}
+
+void Bvh::set_simd_path(SimdPath path) {
+    if (!cpu_has(path))
+        throw std::invalid_argument("Bvh::set_simd_path: " + std::string(to_string(path)) +
+                                    " is not supported by this build or CPU");
+    path_ = path;
+}
+
+Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
+    mesh.validate();
+    if (mesh.triangle_count() >= kInvalidPrim)
+        throw std::length_error("Bvh::build: too many triangles");
+    // Boxes of the triangles that can be hit, in parallel; degenerate ones are left out.
+    const std::size_t n = mesh.triangle_count();
+    std::vector<detail::PrimRef> all(n);
+    std::vector<std::uint8_t> keep(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const auto c = mesh.corners(i);
+            keep[i] = !is_degenerate(c[0], c[1], c[2]);
+            const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
+            all[i] = {{lo.x, lo.y, lo.z}, static_cast<std::uint32_t>(i), {hi.x, hi.y, hi.z}, 0};
+        }
+    });
+    std::vector<detail::PrimRef> refs;
+    refs.reserve(n);
+    for (std::size_t i = 0; i < n; ++i)
+        if (keep[i])
+            refs.push_back(all[i]);
+    all = {};
+
+    const detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config);
+    detail::WideBvh wide = detail::collapse_to_bvh8(bvh2, refs, mesh);
+    Bvh out;
+    out.nodes_ = std::move(wide.nodes);
+    out.packets_ = std::move(wide.packets);
+    out.root_ = wide.root;
+    out.mesh_hash_ = mesh_hash(mesh);
+    out.triangle_count_ = static_cast<std::uint32_t>(n);
+    return out;
+}
+
+Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
+    Hit hit;
+    const detail::BvhView view{nodes_.data(), packets_.data(), root_.bits};
+    traverse_fn(path_)(view, &ray, &hit, 1, q);
+    return hit;
+}
+
+void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const {
+    if (rays.size() != hits.size())
+        throw std::invalid_argument("Bvh::intersect: rays and hits differ in size");
+    const detail::BvhView view{nodes_.data(), packets_.data(), root_.bits};
+    traverse_fn(path_)(view, rays.data(), hits.data(), rays.size(), q);
+}
+
+void Bvh::refit(const TriangleMesh& mesh) {
+    if (mesh.triangle_count() != triangle_count_)
+        throw std::invalid_argument("Bvh::refit: the mesh has " + std::to_string(mesh.triangle_count()) +
+                                    " triangles, the BVH was built over " + std::to_string(triangle_count_));
+    mesh.validate();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, packets_.size(), 1024), [&](const auto& r) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i)
+            for (int lane = 0; lane < 4; ++lane)
+                if (packets_[i].prim[lane] != kInvalidPrim) {
+                    const std::uint32_t prim = packets_[i].prim[lane];
+                    const auto c = mesh.corners(prim);
+                    // A triangle that became degenerate keeps its lane but can no longer hit.
+                    if (is_degenerate(c[0], c[1], c[2])) {
+                        detail::clear_packet_lane(packets_[i], lane);
+                        packets_[i].prim[lane] = prim; // keep the id for later refits
+                        continue;
+                    }
+                    detail::set_packet_lane(packets_[i], lane, prim, mesh);
+                }
+    });
+    auto leaf_box = [&](NodeRef ref) {
+        Aabb b;
+        for (std::uint32_t k = 0; k < ref.packet_count(); ++k) {
+            const TriPacket4& pk = packets_[ref.first_packet() + k];
+            for (int lane = 0; lane < 4; ++lane)
+                for (int v = 0; v < 3; ++v) {
+                    const Vec3 p{pk.p[v][0][lane], pk.p[v][1][lane], pk.p[v][2][lane]};
+                    if (is_finite(p))
+                        b.extend(p);
+                }
+        }
+        return b;
+    };
+    auto node_box = [&](const Bvh8Node& n) {
+        Aabb b;
+        for (int i = 0; i < 8; ++i)
+            if (!n.child[i].empty()) {
+                b.extend(Vec3{n.lo_x[i], n.lo_y[i], n.lo_z[i]});
+                b.extend(Vec3{n.hi_x[i], n.hi_y[i], n.hi_z[i]});
+            }
+        return b;
+    };
+    // Children come after their parents, so a backward sweep sees every child box updated.
+    for (std::size_t i = nodes_.size(); i-- > 0;) {
+        Bvh8Node& n = nodes_[i];
+        for (int c = 0; c < 8; ++c) {
+            if (n.child[c].empty())
+                continue;
+            Aabb b = n.child[c].is_leaf() ? leaf_box(n.child[c]) : node_box(nodes_[n.child[c].node()]);
+            if (b.empty()) { // every triangle under it became degenerate: a box no ray enters
+                b = Aabb{};
+            }
+            n.lo_x[c] = b.lo.x;
+            n.lo_y[c] = b.lo.y;
+            n.lo_z[c] = b.lo.z;
+            n.hi_x[c] = b.hi.x;
+            n.hi_y[c] = b.hi.y;
+            n.hi_z[c] = b.hi.z;
+        }
+    }
+    mesh_hash_ = mesh_hash(mesh);
+}
+
+BvhStats Bvh::stats() const {
+    BvhStats s;
+    s.nodes = nodes_.size();
+    s.packets = packets_.size();
+    s.memory_bytes = memory_bytes();
+    for (const TriPacket4& pk : packets_)
+        for (std::uint32_t p : pk.prim)
+            s.triangles += p != kInvalidPrim;
+    if (root_.empty())
+        return s;
+    // SAH cost: sum over nodes of P(hit | root hit) * cost, with P = area ratio.
+    auto area = [](const Bvh8Node& n, int i) {
+        const float dx = n.hi_x[i] - n.lo_x[i], dy = n.hi_y[i] - n.lo_y[i], dz = n.hi_z[i] - n.lo_z[i];
+        return double(dx) * dy + double(dy) * dz + double(dz) * dx;
+    };
+    struct Item {
+        NodeRef ref;
+        double area;
+        std::size_t depth;
+    };
+    double root_area = 0;
+    if (!root_.is_leaf()) {
+        const Bvh8Node& r = nodes_[root_.node()];
+        Aabb b;
+        for (int i = 0; i < 8; ++i)
+            if (!r.child[i].empty()) {
+                b.extend(Vec3{r.lo_x[i], r.lo_y[i], r.lo_z[i]});
+                b.extend(Vec3{r.hi_x[i], r.hi_y[i], r.hi_z[i]});
+            }
+        root_area = b.half_area();
+    }
+    std::vector<Item> stack{{root_, root_area, 1}};
+    while (!stack.empty()) {
+        const Item it = stack.back();
+        stack.pop_back();
+        const double p = root_area > 0 ? it.area / root_area : 1.0;
+        s.max_depth = std::max(s.max_depth, it.depth);
+        if (it.ref.is_leaf()) {
+            ++s.leaves;
+            s.sah_cost += p * it.ref.packet_count();
+            continue;
+        }
+        s.sah_cost += p;
+        const Bvh8Node& n = nodes_[it.ref.node()];
+        for (int i = 0; i < 8; ++i)
+            if (!n.child[i].empty())
+                stack.push_back({n.child[i], area(n, i), it.depth + (n.child[i].is_leaf() ? 0 : 1)});
+    }
+    return s;
+}
+
+std::uint64_t Bvh::mesh_hash(const TriangleMesh& mesh) noexcept {
+    // FNV-1a over 64-bit words (then the tail bytes): fast enough to run on every build.
+    std::uint64_t h = 1469598103934665603ull;
+    auto mix = [&h](const void* data, std::size_t bytes) {
+        const auto* p = static_cast<const unsigned char*>(data);
+        std::size_t i = 0;
+        for (; i + 8 <= bytes; i += 8) {
+            std::uint64_t w;
+            std::memcpy(&w, p + i, 8);
+            h = (h ^ w) * 1099511628211ull;
+        }
+        for (; i < bytes; ++i)
+            h = (h ^ p[i]) * 1099511628211ull;
+    };
+    const std::uint64_t counts[2] = {mesh.vertex_count(), mesh.triangle_count()};
+    mix(counts, sizeof counts);
+    mix(mesh.vertices.data(), mesh.vertices.size() * sizeof(Vec3));
+    mix(mesh.triangles.data(), mesh.triangles.size() * sizeof(mesh.triangles[0]));
+    return h;
+}
+
+} // namespace tritrace

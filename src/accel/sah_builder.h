@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: MIT
+// Private: top-down binned SAH builder producing a binary BVH over primitive boxes.
+#pragma once
+
+#include <tritrace/accel/build_config.h>
+#include <tritrace/math/aabb.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace tritrace::detail {
+
+/// A primitive as the builder sees it: its box and its id (32 bytes, moved around in place).
+struct PrimRef {
+    float lo[3];
+    std::uint32_t id;
+    float hi[3];
+    std::uint32_t pad_;
+
+    float centroid2(int axis) const { return lo[axis] + hi[axis]; } ///< twice the centre
+};
+
+/// A binary node. Inner nodes have count == 0 and children `first` (left) and `second` (right);
+/// leaves have count > 0 and own refs [first, first + count).
+struct Bvh2Node {
+    Aabb box;
+    std::uint32_t first = 0;
+    std::uint32_t second = 0;
+    std::uint32_t count = 0;
+    bool is_leaf() const { return count > 0; }
+};
+
+struct Bvh2 {
+    std::vector<Bvh2Node> nodes; ///< nodes[0] is the root (absent when there are no prims)
+};
+
+/// Builds over `refs`, reordering them so every leaf owns a contiguous run. Deterministic: the
+/// tree depends only on the input, not on the thread count (node numbering may differ).
+/// Throws BuildCancelled when config.progress returns false.
+Bvh2 build_sah_bvh2(std::vector<PrimRef>& refs, const BvhBuildConfig& config);
+
+} // namespace tritrace::detail

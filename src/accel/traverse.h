@@ -1,0 +1,29 @@
+// SPDX-License-Identifier: MIT
+// Private: the entry points of the per-ISA traversal translation units.
+#pragma once
+
+#include <tritrace/accel/bvh_node.h>
+#include <tritrace/geometry/hit.h>
+#include <tritrace/geometry/ray.h>
+
+#include <cstddef>
+
+namespace tritrace::detail {
+
+/// What traversal reads: plain pointers, so the per-ISA code calls no shared inline functions.
+struct BvhView {
+    const Bvh8Node* nodes;
+    const TriPacket4* packets;
+    std::uint32_t root; ///< NodeRef bits
+};
+
+using TraverseFn = void (*)(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
+                            Query q) noexcept;
+
+// Each is defined in its own file compiled for its instruction set (traverse_<isa>.cpp); the
+// AVX ones exist only when the compiler targets x86-64 (TT_HAVE_X86_SIMD).
+void traverse_scalar(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
+void traverse_avx2(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
+void traverse_avx512(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
+
+} // namespace tritrace::detail

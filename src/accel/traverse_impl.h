@@ -1,0 +1,213 @@
+// SPDX-License-Identifier: MIT
+// Private: the traversal loop shared by every instruction set. Include it inside an anonymous
+// namespace, then define `Ops` (the node and packet tests) for that instruction set and call
+// trace_range<Ops>: every
+// function here then has internal linkage, so code compiled for AVX can never be linked into
+// the portable path (the ODR trap of per-file target flags). It calls no std:: or tritrace
+// inline functions for the same reason.
+//
+// Ops must provide:
+//   struct RayRegs; static RayRegs setup(const RayPre&);
+//   static unsigned node(const Bvh8Node&, const RayRegs&, const RayPre&, float t_max, float dist[8]);
+//       bit i set when child i's box overlaps [t_min, t_max] (conservatively); dist[i] its entry
+//   static unsigned packet(const TriPacket4&, const RayRegs&, const RayPre&, float t_max,
+//                          float t[4], float u[4], float v[4]);
+//       bit l set when lane l is hit with t in [t_min, t_max]; t, u, v per lane, computed with
+//       exactly the operations of WatertightKernel<float> (docs/architecture.md).
+
+struct RayPre {
+    float org[3];
+    float dir[3];
+    float inv[3]; ///< 1/dir with |dir| clamped to >= 1e-30 (sign kept), so never inf or NaN
+    int near_off[3]; ///< per axis: 0 when the ray enters the slab at lo, 8 when at hi
+    int kx, ky, kz;
+    float sx, sy, sz;
+    float t_min, t_max;
+};
+
+/// Slack for the box test: the entry and exit distances are computed with at most three
+/// roundings each (lo - org, its product with inv, and inv itself), so widening the interval by
+/// 2^-20 of their magnitudes keeps every box that a hit lies in. The widening multiplies by
+/// kSlackDown and kSlackUp and takes the min (entry) or max (exit) of the two products, which
+/// works for either sign and keeps +-inf (the empty slots' distances) from turning into NaN.
+constexpr float kSlackDown = 1.0f - 1.0f / (1 << 20);
+constexpr float kSlackUp = 1.0f + 1.0f / (1 << 20);
+
+/// The semantics of SSE/AVX min and max (the second operand when either is NaN).
+inline float min_f(float a, float b) { return a < b ? a : b; }
+inline float max_f(float a, float b) { return a > b ? a : b; }
+
+inline float abs_f(float x) { return x < 0 ? -x : x; }
+inline bool finite_f(float x) { return x - x == 0.0f; }
+
+/// False for rays that must miss (see is_valid()).
+inline bool setup_ray(const float r[8], RayPre& p) {
+    p.org[0] = r[0]; p.org[1] = r[1]; p.org[2] = r[2];
+    p.t_min = r[3];
+    p.dir[0] = r[4]; p.dir[1] = r[5]; p.dir[2] = r[6];
+    p.t_max = r[7];
+    for (int k = 0; k < 3; ++k)
+        if (!finite_f(p.org[k]) || !finite_f(p.dir[k]))
+            return false;
+    if (p.dir[0] == 0 && p.dir[1] == 0 && p.dir[2] == 0)
+        return false;
+    if (!(p.t_min <= p.t_max))
+        return false;
+    for (int k = 0; k < 3; ++k) {
+        float d = p.dir[k];
+        const bool neg = __builtin_signbit(d);
+        if (abs_f(d) < 1e-30f)
+            d = neg ? -1e-30f : 1e-30f;
+        p.inv[k] = 1.0f / d;
+        p.near_off[k] = neg ? 8 : 0;
+    }
+    // The watertight test's permutation and shear, as WatertightRay<float>::make computes them.
+    const float ax = abs_f(p.dir[0]), ay = abs_f(p.dir[1]), az = abs_f(p.dir[2]);
+    p.kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+    p.kx = p.kz == 2 ? 0 : p.kz + 1;
+    p.ky = p.kx == 2 ? 0 : p.kx + 1;
+    if (p.dir[p.kz] < 0) {
+        const int k = p.kx;
+        p.kx = p.ky;
+        p.ky = k;
+    }
+    p.sx = p.dir[p.kx] / p.dir[p.kz];
+    p.sy = p.dir[p.ky] / p.dir[p.kz];
+    p.sz = 1.0f / p.dir[p.kz];
+    return true;
+}
+
+/// The double-precision recomputation of the 2D edge functions, for lanes where a float one
+/// came out exactly zero (as WatertightKernel<float> does).
+inline void edge_functions_double(float ax, float ay, float bx, float by, float cx, float cy,
+                                  float& u, float& v, float& w) {
+    u = static_cast<float>(double(cx) * double(by) - double(cy) * double(bx));
+    v = static_cast<float>(double(ax) * double(cy) - double(ay) * double(cx));
+    w = static_cast<float>(double(bx) * double(ay) - double(by) * double(ax));
+}
+
+constexpr std::uint32_t kLeafBit = 0x80000000u;
+constexpr std::uint32_t kEmptyRef = 0xFFFFFFFFu;
+constexpr int kStackSize = 1024; // 7 entries per wide level; the builder caps the depth at 128
+
+struct StackEntry {
+    std::uint32_t ref;
+    float dist;
+};
+
+template <class Ops, bool AnyHit>
+void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::uint32_t& out_prim) {
+    out_tuv[0] = __builtin_inff();
+    out_tuv[1] = out_tuv[2] = 0.0f;
+    out_prim = kInvalidPrim;
+    RayPre pre;
+    if (bvh.root == kEmptyRef || !setup_ray(ray, pre))
+        return;
+    const typename Ops::RayRegs regs = Ops::setup(pre);
+    float best_t = pre.t_max, best_u = 0, best_v = 0;
+    std::uint32_t best_prim = kInvalidPrim;
+
+    StackEntry stack[kStackSize];
+    int sp = 0;
+    std::uint32_t ref = bvh.root;
+    for (;;) {
+        if (ref & kLeafBit) {
+            const std::uint32_t first = ref & ((1u << 27) - 1);
+            const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+            for (std::uint32_t k = 0; k < count; ++k) {
+                const TriPacket4& pk = bvh.packets[first + k];
+                float t[4], u[4], v[4];
+                unsigned m = Ops::packet(pk, regs, pre, best_t, t, u, v);
+                while (m) {
+                    const int l = __builtin_ctz(m);
+                    m &= m - 1;
+                    const std::uint32_t prim = pk.prim[l];
+                    if (t[l] < best_t || (t[l] == best_t && prim < best_prim)) {
+                        best_t = t[l];
+                        best_u = u[l];
+                        best_v = v[l];
+                        best_prim = prim;
+                        if constexpr (AnyHit) {
+                            out_tuv[0] = best_t;
+                            out_tuv[1] = best_u;
+                            out_tuv[2] = best_v;
+                            out_prim = best_prim;
+                            return;
+                        }
+                    }
+                }
+            }
+        } else {
+            const Bvh8Node& node = bvh.nodes[ref];
+            float dist[8];
+            unsigned m = Ops::node(node, regs, pre, best_t, dist);
+            if (m) {
+                const int first = __builtin_ctz(m);
+                m &= m - 1;
+                if (!m) { // one child: descend without touching the stack
+                    ref = node.child[first].bits;
+                    continue;
+                }
+                if constexpr (AnyHit) {
+                    stack[sp++] = {node.child[first].bits, dist[first]};
+                    while (m) {
+                        const int i = __builtin_ctz(m);
+                        m &= m - 1;
+                        stack[sp++] = {node.child[i].bits, dist[i]};
+                    }
+                } else {
+                    // Push the children far to near, so the nearest is popped first. Insertion
+                    // sort of at most 8 entries, in place on the stack, by decreasing distance.
+                    const int base = sp;
+                    stack[sp++] = {node.child[first].bits, dist[first]};
+                    while (m) {
+                        const int i = __builtin_ctz(m);
+                        m &= m - 1;
+                        StackEntry e{node.child[i].bits, dist[i]};
+                        int j = sp++;
+                        while (j > base && stack[j - 1].dist < e.dist) {
+                            stack[j] = stack[j - 1];
+                            --j;
+                        }
+                        stack[j] = e;
+                    }
+                }
+                ref = stack[--sp].ref;
+                continue;
+            }
+        }
+        // Pop the next entry that can still hold a closer hit.
+        for (;;) {
+            if (sp == 0) {
+                out_tuv[0] = best_prim == kInvalidPrim ? __builtin_inff() : best_t;
+                out_tuv[1] = best_u;
+                out_tuv[2] = best_v;
+                out_prim = best_prim;
+                return;
+            }
+            const StackEntry& e = stack[--sp];
+            if (e.dist <= best_t) {
+                ref = e.ref;
+                break;
+            }
+        }
+    }
+}
+
+template <class Ops>
+void trace_range(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) {
+    for (std::size_t i = 0; i < count; ++i) {
+        float r[8];
+        __builtin_memcpy(r, &rays[i], sizeof r);
+        float tuv[3];
+        std::uint32_t prim;
+        if (q == Query::AnyHit)
+            trace_one<Ops, true>(bvh, r, tuv, prim);
+        else
+            trace_one<Ops, false>(bvh, r, tuv, prim);
+        unsigned char out[16];
+        __builtin_memcpy(out, tuv, 12);
+        __builtin_memcpy(out + 12, &prim, 4);
+        __builtin_memcpy(&hits[i], out, 16);
+    }
+}

@@ -1,0 +1,381 @@
+// SPDX-License-Identifier: MIT
+// The BVH against the brute-force oracle (bit-identical hits on every SIMD path), its
+// invariants, refit, save/load and the awkward inputs of docs/robustness.md.
+#include "../support/generators.h"
+
+#include <tritrace/accel/brute_force.h>
+#include <tritrace/accel/bvh.h>
+#include <tritrace/accel/traverse.h>
+#include <tritrace/geometry/kernels.h>
+#include <tritrace/core/file.h>
+#include <tritrace/core/parallel.h>
+#include <tritrace/scene/scene.h>
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <set>
+
+namespace tritrace {
+namespace {
+
+std::vector<SimdPath> supported_paths() {
+    std::vector<SimdPath> out;
+    for (SimdPath p : {SimdPath::Scalar, SimdPath::Avx2, SimdPath::Avx512})
+        if (simd_path_supported(p))
+            out.push_back(p);
+    return out;
+}
+
+/// Scenes that stress different things: random soup, a closed sphere, many coincident
+/// triangles, a mix with degenerate ones.
+TriangleMesh scene_for(int kind, std::uint64_t seed) {
+    switch (kind) {
+    case 0: return test::make_random_triangles(seed, 300);
+    case 1: return test::make_icosphere(3);
+    case 2: {
+        TriangleMesh m = test::make_random_triangles(seed, 5);
+        for (int i = 0; i < 200; ++i)
+            m.triangles.push_back(m.triangles[static_cast<std::size_t>(i) % 5]);
+        return m;
+    }
+    default: {
+        TriangleMesh m = test::make_random_triangles(seed, 100);
+        m.triangles.push_back({0, 0, 0});
+        m.vertices.push_back({1, 1, 1});
+        const auto v = static_cast<std::uint32_t>(m.vertices.size() - 1);
+        m.triangles.push_back({v, v, 1});
+        return m;
+    }
+    }
+}
+
+void expect_same_hit(const Hit& got, const Hit& want, std::size_t ray) {
+    ASSERT_EQ(got.prim, want.prim) << "ray " << ray;
+    if (want.found()) {
+        EXPECT_EQ(got.t, want.t) << "ray " << ray;
+        EXPECT_EQ(got.u, want.u) << "ray " << ray;
+        EXPECT_EQ(got.v, want.v) << "ray " << ray;
+    }
+}
+
+TEST(Bvh, BitIdenticalToBruteForceOnEveryPath) {
+    for (int kind = 0; kind < 4; ++kind)
+        for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+            SCOPED_TRACE("scene kind " + std::to_string(kind) + " seed " + std::to_string(seed));
+            const TriangleMesh mesh = scene_for(kind, seed);
+            const BruteForce<WatertightKernel, float> oracle(mesh);
+            std::vector<Ray> rays = test::make_random_rays(seed * 31, 2000);
+            if (kind == 1) // from inside the sphere too
+                for (std::size_t i = 0; i < 500; ++i)
+                    rays[i].org = rays[i].org * 0.1f;
+            for (std::size_t i = 0; i < 100; ++i) // finite segments
+                rays[i].t_max = 0.5f;
+            for (BuildQuality q : {BuildQuality::Fast, BuildQuality::Medium, BuildQuality::High})
+                for (std::size_t leaf : {1, 4, 8}) {
+                    BvhBuildConfig cfg;
+                    cfg.quality = q;
+                    cfg.max_leaf_size = leaf;
+                    Bvh bvh = Bvh::build(mesh, cfg);
+                    for (SimdPath path : supported_paths()) {
+                        SCOPED_TRACE(std::string(to_string(path)) + " leaf " + std::to_string(leaf));
+                        bvh.set_simd_path(path);
+                        for (std::size_t i = 0; i < rays.size(); ++i) {
+                            expect_same_hit(bvh.intersect(rays[i]), oracle.intersect(rays[i]), i);
+                            EXPECT_EQ(bvh.occluded(rays[i]), oracle.occluded(rays[i])) << "ray " << i;
+                        }
+                    }
+                }
+        }
+}
+
+TEST(Bvh, AgreesWithDoublePrecisionOracle) {
+    const TriangleMesh mesh = test::make_random_triangles(99, 500);
+    const BruteForce<WatertightKernel, double> oracle(mesh);
+    const Bvh bvh = Bvh::build(mesh);
+    const auto rays = test::make_random_rays(98, 5000);
+    std::size_t hits = 0, differ = 0;
+    for (const Ray& r : rays) {
+        const Hitd want = oracle.intersect(Rayd{Vec3d(r.org), r.t_min, Vec3d(r.dir), r.t_max});
+        const Hit got = bvh.intersect(r);
+        if (want.prim != got.prim) {
+            // Only near-ties in t (or grazing edges) may pick another triangle; t must agree.
+            ++differ;
+            ASSERT_TRUE(want.found() && got.found());
+            EXPECT_NEAR(got.t, want.t, 1e-4 * std::max(1.0, want.t));
+            continue;
+        }
+        if (!want.found())
+            continue;
+        ++hits;
+        EXPECT_NEAR(got.t, want.t, 1e-5 * std::max(1.0, want.t));
+        EXPECT_NEAR(got.u, want.u, 1e-4);
+        EXPECT_NEAR(got.v, want.v, 1e-4);
+    }
+    EXPECT_GT(hits, 500u);
+    EXPECT_LT(differ, 10u);
+}
+
+TEST(Bvh, GenericTraversalWithOtherKernelsMatchesBruteForce) {
+    const TriangleMesh mesh = test::make_random_triangles(5, 400);
+    const Bvh bvh = Bvh::build(mesh);
+    const BruteForce<MollerKernel, float> oracle(mesh);
+    std::vector<MollerKernel<float>::Record> recs;
+    for (std::size_t i = 0; i < mesh.triangle_count(); ++i) {
+        const auto c = mesh.corners(i);
+        recs.push_back(MollerKernel<float>::prepare(c[0], c[1], c[2]));
+    }
+    for (const Ray& r : test::make_random_rays(6, 3000)) {
+        const auto rd = MollerKernel<float>::prepare(r);
+        const Hit got = traverse<Query::Closest>(bvh, r, [&](std::uint32_t p, float tm, Crossing<float>& c) {
+            return MollerKernel<float>::intersect(recs[p], r, rd, tm, c);
+        });
+        const Hit want = oracle.intersect(r);
+        ASSERT_EQ(got.prim, want.prim);
+        EXPECT_EQ(got.t, want.t);
+    }
+}
+
+TEST(Bvh, InvariantsHold) {
+    for (int kind = 0; kind < 4; ++kind) {
+        const TriangleMesh mesh = scene_for(kind, 3);
+        BvhBuildConfig cfg;
+        cfg.max_leaf_size = 8;
+        const Bvh bvh = Bvh::build(mesh, cfg);
+        std::multiset<std::uint32_t> seen;
+        // Walk the tree: each child box holds everything under it.
+        struct Item {
+            NodeRef ref;
+            Aabb box;
+        };
+        std::vector<Item> stack{{bvh.root(), Aabb{}}};
+        bool root = true;
+        while (!stack.empty()) {
+            const Item it = stack.back();
+            stack.pop_back();
+            if (it.ref.is_leaf()) {
+                EXPECT_LE(it.ref.packet_count(), 2u) << "leaf size 8 is two packets";
+                for (std::uint32_t k = 0; k < it.ref.packet_count(); ++k) {
+                    const TriPacket4& pk = bvh.packets()[it.ref.first_packet() + k];
+                    for (int lane = 0; lane < 4; ++lane) {
+                        if (pk.prim[lane] == kInvalidPrim)
+                            continue;
+                        seen.insert(pk.prim[lane]);
+                        for (const Vec3& p : mesh.corners(pk.prim[lane]))
+                            if (!root) {
+                                EXPECT_GE(p.x, it.box.lo.x);
+                                EXPECT_LE(p.z, it.box.hi.z);
+                            }
+                    }
+                }
+                continue;
+            }
+            const Bvh8Node& n = bvh.nodes()[it.ref.node()];
+            for (int i = 0; i < 8; ++i) {
+                if (n.child[i].empty())
+                    continue;
+                Aabb b{{n.lo_x[i], n.lo_y[i], n.lo_z[i]}, {n.hi_x[i], n.hi_y[i], n.hi_z[i]}};
+                if (!root) {
+                    EXPECT_GE(b.lo.x, it.box.lo.x);
+                    EXPECT_LE(b.hi.y, it.box.hi.y);
+                }
+                if (!n.child[i].is_leaf()) {
+                    EXPECT_GT(n.child[i].node(), it.ref.node()) << "children after parents";
+                }
+                stack.push_back({n.child[i], b});
+            }
+            root = false;
+        }
+        // Each non-degenerate triangle exactly once; degenerate ones left out.
+        for (std::uint32_t i = 0; i < mesh.triangle_count(); ++i) {
+            const auto c = mesh.corners(i);
+            EXPECT_EQ(seen.count(i), is_degenerate(c[0], c[1], c[2]) ? 0u : 1u) << "triangle " << i;
+        }
+        EXPECT_EQ(bvh.stats().triangles, seen.size());
+    }
+}
+
+TEST(Bvh, EmptyAndSingleTriangleScenes) {
+    const Bvh empty = Bvh::build(TriangleMesh{});
+    Ray r;
+    r.dir = {0, 0, 1};
+    EXPECT_FALSE(empty.intersect(r).found());
+    EXPECT_FALSE(empty.occluded(r));
+    TriangleMesh one;
+    one.vertices = {{-1, -1, 2}, {1, -1, 2}, {0, 1, 2}};
+    one.triangles = {{0, 1, 2}};
+    const Bvh bvh = Bvh::build(one);
+    EXPECT_TRUE(bvh.root().is_leaf());
+    const Hit h = bvh.intersect(r);
+    ASSERT_TRUE(h.found());
+    EXPECT_EQ(h.t, 2.0f);
+    TriangleMesh only_degenerate = one;
+    only_degenerate.triangles = {{0, 0, 1}};
+    EXPECT_FALSE(Bvh::build(only_degenerate).intersect(r).found());
+}
+
+TEST(Bvh, InvalidRaysMissOnEveryPath) {
+    Bvh bvh = Bvh::build(test::make_icosphere(2));
+    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+    std::vector<Ray> bad(6);
+    for (Ray& r : bad)
+        r.dir = {0, 0, 1};
+    bad[0].org.x = nan;
+    bad[1].dir.y = inf;
+    bad[2].dir = {0, 0, 0};
+    bad[3].t_min = nan;
+    bad[4].t_min = 2;
+    bad[4].t_max = 1;
+    bad[5].t_max = nan;
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        for (const Ray& r : bad) {
+            EXPECT_FALSE(bvh.intersect(r).found());
+            EXPECT_FALSE(bvh.occluded(r));
+        }
+    }
+}
+
+TEST(Bvh, AxisParallelRaysAndZeroDirectionComponents) {
+    const TriangleMesh mesh = test::make_icosphere(3);
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    Bvh bvh = Bvh::build(mesh);
+    std::vector<Ray> rays;
+    for (float a = -1.1f; a <= 1.1f; a += 0.05f)
+        for (int axis = 0; axis < 3; ++axis)
+            for (float sign : {1.0f, -1.0f}) {
+                Ray r;
+                r.org = {a, 0.3f, -0.2f};
+                r.org[axis] = -3 * sign;
+                r.dir = {0, 0, 0};
+                r.dir[axis] = sign;
+                if (axis == 0)
+                    r.dir.y = -0.0f;
+                rays.push_back(r);
+            }
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        for (std::size_t i = 0; i < rays.size(); ++i)
+            expect_same_hit(bvh.intersect(rays[i]), oracle.intersect(rays[i]), i);
+    }
+}
+
+TEST(Bvh, WatertightThroughVerticesAndEdgesOfClosedMesh) {
+    const TriangleMesh sphere = test::make_icosphere(4);
+    Bvh bvh = Bvh::build(sphere);
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        std::size_t leaks = 0;
+        auto shoot = [&](const Vec3& target) {
+            Ray r;
+            r.org = {0.05f, -0.02f, 0.01f};
+            r.dir = target - r.org;
+            leaks += bvh.intersect(r).found() ? 0 : 1;
+            leaks += bvh.occluded(r) ? 0 : 1;
+        };
+        for (const Vec3& v : sphere.vertices)
+            shoot(v);
+        for (std::size_t i = 0; i < sphere.triangle_count(); ++i) {
+            const auto c = sphere.corners(i);
+            shoot((c[0] + c[1]) * 0.5f);
+            shoot((c[1] + c[2]) * 0.5f);
+        }
+        EXPECT_EQ(leaks, 0u) << to_string(p);
+    }
+}
+
+TEST(Bvh, RefitFollowsMovedVertices) {
+    TriangleMesh mesh = test::make_random_triangles(11, 300);
+    Bvh bvh = Bvh::build(mesh);
+    for (Vec3& v : mesh.vertices)
+        v = v * 1.5f + Vec3{0.3f, -0.2f, 0.1f};
+    bvh.refit(mesh);
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    const auto rays = test::make_random_rays(12, 3000);
+    for (std::size_t i = 0; i < rays.size(); ++i)
+        expect_same_hit(bvh.intersect(rays[i]), oracle.intersect(rays[i]), i);
+    TriangleMesh other = mesh;
+    other.triangles.pop_back();
+    EXPECT_THROW(bvh.refit(other), std::invalid_argument);
+}
+
+TEST(Bvh, SaveAndLoadRoundTripAndRejectOtherMeshes) {
+    const std::string dir = TT_BINARY_DIR "/bvh_io_test";
+    std::filesystem::create_directories(dir);
+    const TriangleMesh mesh = test::make_random_triangles(21, 500);
+    const Bvh bvh = Bvh::build(mesh);
+    ASSERT_TRUE(bvh.save(dir + "/a.bvh"));
+    const auto back = Bvh::load(dir + "/a.bvh", mesh);
+    ASSERT_TRUE(back) << back.error().to_string();
+    for (const Ray& r : test::make_random_rays(22, 1000))
+        expect_same_hit(back->intersect(r), bvh.intersect(r), 0);
+    TriangleMesh moved = mesh;
+    moved.vertices[0].x += 1e-3f;
+    const auto mismatch = Bvh::load(dir + "/a.bvh", moved);
+    ASSERT_FALSE(mismatch);
+    EXPECT_NE(mismatch.error().message.find("another mesh"), std::string::npos);
+    // Corrupt files are refused, never trusted.
+    auto bytes = read_file(dir + "/a.bvh");
+    ASSERT_TRUE(bytes);
+    std::vector<std::uint8_t> cut(bytes->begin(), bytes->end() - 10);
+    ASSERT_TRUE(write_file_atomically(dir + "/cut.bvh", cut));
+    EXPECT_FALSE(Bvh::load(dir + "/cut.bvh", mesh));
+    std::vector<std::uint8_t> bad(bytes->begin(), bytes->end());
+    bad[0] = 'X';
+    ASSERT_TRUE(write_file_atomically(dir + "/bad.bvh", bad));
+    EXPECT_NE(Bvh::load(dir + "/bad.bvh", mesh).error().message.find("magic"), std::string::npos);
+    std::vector<std::uint8_t> ref(bytes->begin(), bytes->end());
+    const std::size_t child0 = 56 + offsetof(Bvh8Node, child);
+    ref[child0] = 0x7f; // node index far beyond the array
+    ref[child0 + 1] = ref[child0 + 2] = 0x7f;
+    ref[child0 + 3] = 0x00;
+    ASSERT_TRUE(write_file_atomically(dir + "/ref.bvh", ref));
+    EXPECT_FALSE(Bvh::load(dir + "/ref.bvh", mesh));
+}
+
+TEST(Bvh, BuildReportsProgressAndCanBeCancelled) {
+    const TriangleMesh mesh = test::make_random_triangles(31, 20000);
+    BvhBuildConfig cfg;
+    float last = 0;
+    cfg.progress = [&](float f) {
+        EXPECT_GE(f, last);
+        last = f;
+        return true;
+    };
+    Bvh::build(mesh, cfg);
+    EXPECT_EQ(last, 1.0f);
+    cfg.progress = [](float f) { return f < 0.3f; };
+    EXPECT_THROW(Bvh::build(mesh, cfg), BuildCancelled);
+}
+
+TEST(Bvh, ManyIdenticalTrianglesBuildShallowTrees) {
+    TriangleMesh m;
+    m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles.assign(100000, {0, 1, 2});
+    const Bvh bvh = Bvh::build(m);
+    EXPECT_LT(bvh.stats().max_depth, 40u);
+    Ray r;
+    r.org = {0.2f, 0.2f, 1};
+    r.dir = {0, 0, -1};
+    const Hit h = bvh.intersect(r);
+    EXPECT_EQ(h.prim, 0u) << "ties go to the lowest id";
+}
+
+TEST(Scene, BatchResultsDoNotDependOnThreadCount) {
+    const Scene scene(test::make_random_triangles(41, 2000));
+    const auto rays = test::make_random_rays(42, 20000);
+    std::vector<Hit> one(rays.size()), many(rays.size());
+    with_thread_limit(1, [&] { scene.intersect(rays, one); });
+    scene.intersect(rays, many);
+    for (std::size_t i = 0; i < rays.size(); ++i)
+        expect_same_hit(many[i], one[i], i);
+    std::vector<std::uint8_t> occ(rays.size());
+    scene.occluded(rays, occ);
+    for (std::size_t i = 0; i < rays.size(); ++i)
+        EXPECT_EQ(occ[i] != 0, one[i].found());
+    std::vector<Hit> wrong(3);
+    EXPECT_THROW(scene.intersect(rays, wrong), std::invalid_argument);
+}
+
+} // namespace
+} // namespace tritrace
