@@ -51,7 +51,7 @@ tritrace_library(tritrace_scene SOURCES src/scene/scene.cpp src/scene/accelerato
 tritrace_library(tritrace_io SOURCES src/io/obj_reader.cpp src/io/ply_reader.cpp
                  src/io/mesh_loader.cpp src/io/ray_file.cpp DEPS tritrace_geometry)
 tritrace_library(tritrace_render SOURCES src/render/camera.cpp src/render/image.cpp
-                 src/render/headlight.cpp DEPS tritrace_scene)
+                 src/render/headlight.cpp src/render/ray_sets.cpp DEPS tritrace_scene)
 
 add_library(tritrace INTERFACE)
 target_link_libraries(tritrace INTERFACE tritrace_render tritrace_io)

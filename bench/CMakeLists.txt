@@ -1,0 +1,15 @@
+# SPDX-License-Identifier: MIT
+# Benchmarks: Google Benchmark micro-benchmarks, and the side-by-side comparison with Embree
+# (built only when Debian's libembree-dev is installed; the library never needs it).
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(intersect_bench intersect_bench.cpp)
+  target_link_libraries(intersect_bench PRIVATE tritrace tritrace_test_support benchmark::benchmark tritrace_warnings)
+endif()
+find_package(embree 3 QUIET)
+if(embree_FOUND)
+  add_executable(compare_embree compare_embree.cpp)
+  target_link_libraries(compare_embree PRIVATE tritrace embree fmt::fmt nlohmann_json::nlohmann_json)
+else()
+  message(STATUS "Embree 3 not found: bench/compare_embree is not built (apt-get install libembree-dev)")
+endif()

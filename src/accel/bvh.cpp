@@ -6,8 +6,11 @@
 #include "sah_builder.h"
 #include "traverse.h"
 
+#include <tritrace/core/timer.h>
+
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
@@ -72,36 +75,37 @@ void Bvh::set_simd_path(SimdPath path) {
 }
 
 Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
+    Timer timer;
     mesh.validate();
     if (mesh.triangle_count() >= kInvalidPrim)
         throw std::length_error("Bvh::build: too many triangles");
     // Boxes of the triangles that can be hit, in parallel; degenerate ones are left out.
     const std::size_t n = mesh.triangle_count();
-    std::vector<detail::PrimRef> all(n);
-    std::vector<std::uint8_t> keep(n);
+    std::vector<detail::PrimRef> refs(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
             const auto c = mesh.corners(i);
-            keep[i] = !is_degenerate(c[0], c[1], c[2]);
             const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
-            all[i] = {{lo.x, lo.y, lo.z}, static_cast<std::uint32_t>(i), {hi.x, hi.y, hi.z}, 0};
+            // pad_ marks the ones to leave out: no ray can hit a degenerate triangle.
+            refs[i] = {{lo.x, lo.y, lo.z}, static_cast<std::uint32_t>(i), {hi.x, hi.y, hi.z},
+                       is_degenerate(c[0], c[1], c[2]) ? 1u : 0u};
         }
     });
-    std::vector<detail::PrimRef> refs;
-    refs.reserve(n);
-    for (std::size_t i = 0; i < n; ++i)
-        if (keep[i])
-            refs.push_back(all[i]);
-    all = {};
+    refs.erase(std::remove_if(refs.begin(), refs.end(), [](const detail::PrimRef& r) { return r.pad_ != 0; }),
+               refs.end());
 
+    const double prep_ms = timer.elapsed_ms();
     const detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config);
+    const double sah_ms = timer.elapsed_ms();
     detail::WideBvh wide = detail::collapse_to_bvh8(bvh2, refs, mesh);
+    const double collapse_ms = timer.elapsed_ms();
     Bvh out;
     out.nodes_ = std::move(wide.nodes);
     out.packets_ = std::move(wide.packets);
     out.root_ = wide.root;
     out.mesh_hash_ = mesh_hash(mesh);
     out.triangle_count_ = static_cast<std::uint32_t>(n);
+    out.build_times_ = {prep_ms, sah_ms - prep_ms, collapse_ms - sah_ms};
     return out;
 }
 

@@ -5,6 +5,9 @@
 #include <tritrace/core/assert.h>
 #include <tritrace/geometry/hit.h>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <limits>
 #include <stdexcept>
 
@@ -37,32 +40,53 @@ public:
     WideBvh run() {
         WideBvh out;
         out_ = &out;
-        if (b_.nodes.empty())
+        if (b_.node_count == 0)
             return out;
-        out.nodes.reserve(b_.nodes.size() / 4 + 1);
-        out.packets.reserve(refs_.size() / 3 + 1);
+        // Exact sizes up front: one packet per 4 triangles of each leaf.
+        std::size_t packets = 0, inner = 0;
+        for (std::size_t i = 0; i < b_.node_count; ++i) {
+            if (b_.nodes[i].is_leaf())
+                packets += (b_.nodes[i].count + 3) / 4;
+            else
+                ++inner;
+        }
+        out.nodes.reserve(inner / 3 + 1);
+        out.packets.resize(packets);
         out.root = b_.nodes[0].is_leaf() ? make_leaf(b_.nodes[0]) : make_inner(0);
+        // Packing the triangles is the costly part (random reads of the mesh): in parallel.
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 256), [&](const auto& r) {
+            for (std::size_t l = r.begin(); l < r.end(); ++l)
+                fill_leaf(leaves_[l]);
+        });
         return out;
     }
 
 private:
+    struct Leaf {
+        std::uint32_t first_packet, first_ref, count;
+    };
+
     NodeRef make_leaf(const Bvh2Node& n) {
-        const std::uint32_t first = static_cast<std::uint32_t>(out_->packets.size());
+        const std::uint32_t first = next_packet_;
         const std::uint32_t count = (n.count + 3) / 4;
         if (first + count > NodeRef::kMaxFirstPacket)
             throw std::length_error("BVH: too many triangles for the node encoding");
-        for (std::uint32_t k = 0; k < count; ++k) {
-            TriPacket4 pk;
+        next_packet_ += count;
+        leaves_.push_back({first, n.first, n.count});
+        return NodeRef::leaf(first, count);
+    }
+
+    void fill_leaf(const Leaf& leaf) {
+        for (std::uint32_t k = 0; k < (leaf.count + 3) / 4; ++k) {
+            TriPacket4& pk = out_->packets[leaf.first_packet + k];
             for (int lane = 0; lane < 4; ++lane) {
                 const std::uint32_t i = 4 * k + static_cast<std::uint32_t>(lane);
-                if (i < n.count)
-                    set_packet_lane(pk, lane, refs_[n.first + i].id, mesh_);
+                if (i < leaf.count)
+                    set_packet_lane(pk, lane, refs_[leaf.first_ref + i].id, mesh_);
                 else
                     clear_packet_lane(pk, lane);
             }
-            out_->packets.push_back(pk);
         }
-        return NodeRef::leaf(first, count);
     }
 
     NodeRef make_inner(std::uint32_t bvh2_index) {
@@ -74,9 +98,9 @@ private:
             float best_area = -1;
             for (int i = 0; i < count; ++i) {
                 const Bvh2Node& c = b_.nodes[kids[i]];
-                if (!c.is_leaf() && c.box.half_area() > best_area) {
+                if (!c.is_leaf() && c.half_area() > best_area) {
                     best = i;
-                    best_area = c.box.half_area();
+                    best_area = c.half_area();
                 }
             }
             if (best < 0)
@@ -95,12 +119,12 @@ private:
         }
         for (int i = 0; i < count; ++i) {
             const Bvh2Node& c = b_.nodes[kids[i]];
-            node.lo_x[i] = c.box.lo.x;
-            node.lo_y[i] = c.box.lo.y;
-            node.lo_z[i] = c.box.lo.z;
-            node.hi_x[i] = c.box.hi.x;
-            node.hi_y[i] = c.box.hi.y;
-            node.hi_z[i] = c.box.hi.z;
+            node.lo_x[i] = c.lo[0];
+            node.lo_y[i] = c.lo[1];
+            node.lo_z[i] = c.lo[2];
+            node.hi_x[i] = c.hi[0];
+            node.hi_y[i] = c.hi[1];
+            node.hi_z[i] = c.hi[2];
             node.child[i] = c.is_leaf() ? make_leaf(c) : make_inner(kids[i]);
         }
         out_->nodes[index] = node;
@@ -111,6 +135,8 @@ private:
     const std::vector<PrimRef>& refs_;
     const TriangleMesh& mesh_;
     WideBvh* out_ = nullptr;
+    std::uint32_t next_packet_ = 0;
+    std::vector<Leaf> leaves_;
 };
 
 } // namespace

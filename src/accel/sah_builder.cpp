@@ -9,6 +9,10 @@
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
+#include <limits>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <atomic>
 #include <mutex>
 
@@ -23,38 +27,57 @@ constexpr std::size_t kParallelBinning = 1 << 16; // larger nodes are binned by 
 // which bounds the depth by kSahDepth + log2(n) and so the traversal stack.
 constexpr int kSahDepth = 64;
 
-struct Box3 { // a min/max box on plain floats: cheaper to extend than Aabb's Vec3 operators
-    float lo[3] = {kInfF, kInfF, kInfF};
-    float hi[3] = {-kInfF, -kInfF, -kInfF};
-    static constexpr float kInfF = std::numeric_limits<float>::infinity();
+/// A box as two 4-float vectors (the 4th lane unused), matching PrimRef's two halves so one SSE
+/// min and one max extend it. Portable loops where SSE2 is not available.
+/// Trivially constructible (bin arrays are big and mostly unused): start from Box4::empty().
+struct alignas(16) Box4 {
+    float lo[4];
+    float hi[4];
+    static constexpr float kInf = std::numeric_limits<float>::infinity();
 
-    void extend(const PrimRef& r) {
-        for (int k = 0; k < 3; ++k) {
-            lo[k] = std::min(lo[k], r.lo[k]);
-            hi[k] = std::max(hi[k], r.hi[k]);
+    static Box4 empty() { return {{kInf, kInf, kInf, kInf}, {-kInf, -kInf, -kInf, -kInf}}; }
+
+    void extend(const float* l, const float* h) {
+#if defined(__SSE2__)
+        _mm_store_ps(lo, _mm_min_ps(_mm_load_ps(lo), _mm_loadu_ps(l)));
+        _mm_store_ps(hi, _mm_max_ps(_mm_load_ps(hi), _mm_loadu_ps(h)));
+#else
+        for (int k = 0; k < 4; ++k) {
+            lo[k] = std::min(lo[k], l[k]);
+            hi[k] = std::max(hi[k], h[k]);
         }
+#endif
     }
-    void extend(const Box3& b) {
-        for (int k = 0; k < 3; ++k) {
-            lo[k] = std::min(lo[k], b.lo[k]);
-            hi[k] = std::max(hi[k], b.hi[k]);
-        }
-    }
-    void extend_point(int k, float c) {
-        lo[k] = std::min(lo[k], c);
-        hi[k] = std::max(hi[k], c);
+    void extend(const PrimRef& r) { extend(r.lo, r.hi); } // lane 3 (id, pad) is ignored
+    void extend(const Box4& b) { extend(b.lo, b.hi); }
+    /// The centroid (doubled, as PrimRef::centroid2) as a degenerate box.
+    void extend_centroid(const PrimRef& r) {
+        float c[4] = {r.lo[0] + r.hi[0], r.lo[1] + r.hi[1], r.lo[2] + r.hi[2], 0};
+        extend(c, c);
     }
     float half_area() const {
         const float dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
         return dx < 0 ? 0.0f : dx * dy + dy * dz + dz * dx;
     }
-    Aabb aabb() const { return Aabb{{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}}; }
+    void store(Bvh2Node& n) const {
+        for (int k = 0; k < 3; ++k) {
+            n.lo[k] = lo[k];
+            n.hi[k] = hi[k];
+        }
+    }
 };
 
 struct Bins {
-    Box3 box[3][kMaxBins];
-    std::uint32_t count[3][kMaxBins] = {};
+    Box4 box[3][kMaxBins];
+    std::uint32_t count[3][kMaxBins];
 
+    explicit Bins(int bins) {
+        for (int a = 0; a < 3; ++a)
+            for (int i = 0; i < bins; ++i) {
+                box[a][i] = Box4::empty();
+                count[a][i] = 0;
+            }
+    }
     void merge(const Bins& o, int bins) {
         for (int a = 0; a < 3; ++a)
             for (int i = 0; i < bins; ++i) {
@@ -68,6 +91,28 @@ struct Split {
     int axis = -1;
     int bin = 0; // refs in bins [0, bin] go left
     float cost = std::numeric_limits<float>::infinity();
+    Box4 left = Box4::empty(), right = Box4::empty(); // exact bounds of both sides, from the bins
+};
+
+/// Maps a doubled centroid to its bin on one axis; the same arithmetic for binning and
+/// partitioning, so both agree on every primitive.
+struct Binner {
+    float origin[3], scale[3];
+    int last;
+
+    int count() const { return last + 1; }
+
+    Binner(const Box4& cbox, int bins) : last(bins - 1) {
+        for (int a = 0; a < 3; ++a) {
+            const float ext = cbox.hi[a] - cbox.lo[a];
+            origin[a] = cbox.lo[a];
+            scale[a] = ext > 0 ? static_cast<float>(bins) * (1.0f - 1e-6f) / ext : 0.0f;
+        }
+    }
+    int bin(const PrimRef& r, int a) const {
+        const int i = static_cast<int>((r.centroid2(a) - origin[a]) * scale[a]);
+        return i < 0 ? 0 : (i > last ? last : i);
+    }
 };
 
 class Builder {
@@ -82,28 +127,27 @@ public:
         Bvh2 out;
         if (refs_.empty())
             return out;
-        out.nodes.resize(2 * refs_.size() - 1);
-        nodes_ = out.nodes.data();
+        out.nodes = std::make_unique_for_overwrite<Bvh2Node[]>(2 * refs_.size() - 1);
+        nodes_ = out.nodes.get();
         next_node_ = 1;
-        Box3 box, cbox;
+        Box4 box = Box4::empty(), cbox = Box4::empty();
         bounds(0, refs_.size(), box, cbox);
         build(0, 0, refs_.size(), box, cbox, 0);
         if (cancelled_)
             throw BuildCancelled();
-        out.nodes.resize(next_node_.load());
+        out.node_count = next_node_.load();
         return out;
     }
 
 private:
-    void bounds(std::size_t b, std::size_t e, Box3& box, Box3& cbox) const {
+    void bounds(std::size_t b, std::size_t e, Box4& box, Box4& cbox) const {
         struct Acc {
-            Box3 box, cbox;
+            Box4 box = Box4::empty(), cbox = Box4::empty();
         };
         auto one = [&](std::size_t i0, std::size_t i1, Acc acc) {
             for (std::size_t i = i0; i < i1; ++i) {
                 acc.box.extend(refs_[i]);
-                for (int k = 0; k < 3; ++k)
-                    acc.cbox.extend_point(k, refs_[i].centroid2(k));
+                acc.cbox.extend_centroid(refs_[i]);
             }
             return acc;
         };
@@ -123,12 +167,20 @@ private:
         cbox = acc.cbox;
     }
 
-    void make_leaf(std::uint32_t node, std::size_t b, std::size_t e, const Box3& box) {
-        nodes_[node] = {box.aabb(), static_cast<std::uint32_t>(b), 0, static_cast<std::uint32_t>(e - b)};
+    void make_leaf(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box) {
+        Bvh2Node& out = nodes_[node];
+        box.store(out);
+        out.first = static_cast<std::uint32_t>(b);
+        out.second = 0;
+        out.count = static_cast<std::uint32_t>(e - b);
         report(e - b);
     }
 
-    void build(std::uint32_t node, std::size_t b, std::size_t e, const Box3& box, const Box3& cbox, int depth) {
+    /// Leaves are tested 4 triangles at a time, so the SAH counts packets, not triangles
+    /// (as Embree's "block size"): this fills the SIMD lanes and keeps leaves few.
+    static float packets(std::size_t n) { return static_cast<float>((n + 3) / 4); }
+
+    void build(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, const Box4& cbox, int depth) {
         if (cancelled_.load(std::memory_order_relaxed))
             return;
         const std::size_t n = e - b;
@@ -136,24 +188,33 @@ private:
             make_leaf(node, b, e, box);
             return;
         }
-        const Split split = depth < kSahDepth ? find_split(b, e, cbox) : Split{};
-        const float leaf_cost = static_cast<float>(n);
+        // Small nodes get fewer bins: the sweep's fixed cost would otherwise dominate them.
+        const int bins = static_cast<int>(std::clamp<std::size_t>(n, 4, static_cast<std::size_t>(bins_)));
+        const Binner binner(cbox, bins);
+        const Split split = depth < kSahDepth ? find_split(b, e, binner) : Split{};
         const float area = box.half_area();
-        const float split_cost =
-            cfg_.traversal_cost + (area > 0 ? split.cost / area : static_cast<float>(n));
-        if (n <= max_leaf_ && (split.axis < 0 || leaf_cost <= split_cost)) {
+        const float split_cost = cfg_.traversal_cost + (area > 0 ? split.cost / area : packets(n));
+        if (n <= max_leaf_ && (split.axis < 0 || packets(n) <= split_cost)) {
             make_leaf(node, b, e, box);
             return;
         }
-        std::size_t mid = split.axis < 0 ? b + n / 2 : partition(b, e, split, cbox);
-        if (mid == b || mid == e) // all centroids in one bin (coincident triangles): halve the range
+        Box4 lbox = Box4::empty(), lcbox = Box4::empty(), rbox = Box4::empty(), rcbox = Box4::empty();
+        std::size_t mid = split.axis < 0 ? b : partition(b, e, split, binner, lcbox, rcbox);
+        if (mid == b || mid == e) {
+            // All centroids in one place (coincident triangles) or past the depth cap: halve.
             mid = b + n / 2;
-
-        Box3 lbox, lcbox, rbox, rcbox;
-        bounds(b, mid, lbox, lcbox);
-        bounds(mid, e, rbox, rcbox);
+            bounds(b, mid, lbox, lcbox);
+            bounds(mid, e, rbox, rcbox);
+        } else {
+            lbox = split.left;
+            rbox = split.right;
+        }
         const std::uint32_t left = next_node_.fetch_add(2);
-        nodes_[node] = {box.aabb(), left, left + 1, 0};
+        Bvh2Node& out = nodes_[node];
+        box.store(out);
+        out.first = left;
+        out.second = left + 1;
+        out.count = 0;
         if (n >= kParallelRecursion)
             tbb::parallel_invoke([&] { build(left, b, mid, lbox, lcbox, depth + 1); },
                                  [&] { build(left + 1, mid, e, rbox, rcbox, depth + 1); });
@@ -163,37 +224,28 @@ private:
         }
     }
 
-    int bin_of(const PrimRef& r, int axis, const Box3& cbox, float scale) const {
-        const int i = static_cast<int>((r.centroid2(axis) - cbox.lo[axis]) * scale);
-        return std::clamp(i, 0, bins_ - 1);
-    }
-
-    Split find_split(std::size_t b, std::size_t e, const Box3& cbox) const {
-        float scale[3];
-        for (int a = 0; a < 3; ++a) {
-            const float ext = cbox.hi[a] - cbox.lo[a];
-            scale[a] = ext > 0 ? static_cast<float>(bins_) * (1.0f - 1e-6f) / ext : 0.0f;
-        }
+    Split find_split(std::size_t b, std::size_t e, const Binner& binner) const {
+        const int nb = binner.count();
         auto fill = [&](std::size_t i0, std::size_t i1, Bins& bins) {
             for (std::size_t i = i0; i < i1; ++i) {
                 const PrimRef& r = refs_[i];
                 for (int a = 0; a < 3; ++a) {
-                    const int k = bin_of(r, a, cbox, scale[a]);
+                    const int k = binner.bin(r, a);
                     bins.box[a][k].extend(r);
                     ++bins.count[a][k];
                 }
             }
         };
-        Bins bins;
+        Bins bins(nb);
         if (e - b >= kParallelBinning) {
             bins = tbb::parallel_reduce(
-                tbb::blocked_range<std::size_t>(b, e, kParallelBinning / 4), Bins{},
+                tbb::blocked_range<std::size_t>(b, e, kParallelBinning / 4), Bins(nb),
                 [&](const tbb::blocked_range<std::size_t>& r, Bins acc) {
                     fill(r.begin(), r.end(), acc);
                     return acc;
                 },
                 [&](Bins x, const Bins& y) {
-                    x.merge(y, bins_);
+                    x.merge(y, nb);
                     return x;
                 });
         } else {
@@ -201,41 +253,51 @@ private:
         }
         Split best;
         for (int a = 0; a < 3; ++a) {
-            if (scale[a] == 0.0f)
+            if (binner.scale[a] == 0.0f)
                 continue;
-            float right_area[kMaxBins];
-            Box3 acc;
-            std::uint32_t right_count[kMaxBins];
+            float right_cost[kMaxBins]; // area * packets of bins [i, nb)
+            Box4 acc = Box4::empty();
             std::uint32_t cnt = 0;
-            for (int i = bins_ - 1; i > 0; --i) {
+            for (int i = nb - 1; i > 0; --i) {
                 acc.extend(bins.box[a][i]);
                 cnt += bins.count[a][i];
-                right_area[i] = acc.half_area();
-                right_count[i] = cnt;
+                right_cost[i] = cnt ? acc.half_area() * packets(cnt) : -1.0f;
             }
-            Box3 left;
+            Box4 left = Box4::empty();
             std::uint32_t lcount = 0;
-            for (int i = 0; i < bins_ - 1; ++i) {
+            for (int i = 0; i < nb - 1; ++i) {
                 left.extend(bins.box[a][i]);
                 lcount += bins.count[a][i];
-                if (lcount == 0 || right_count[i + 1] == 0)
+                if (lcount == 0 || right_cost[i + 1] < 0)
                     continue;
-                const float cost = left.half_area() * static_cast<float>(lcount) +
-                                   right_area[i + 1] * static_cast<float>(right_count[i + 1]);
-                if (cost < best.cost)
-                    best = {a, i, cost};
+                const float cost = left.half_area() * packets(lcount) + right_cost[i + 1];
+                if (cost < best.cost) {
+                    best.axis = a;
+                    best.bin = i;
+                    best.cost = cost;
+                }
             }
         }
+        if (best.axis >= 0) // the two sides' exact bounds, from the bins
+            for (int i = 0; i < nb; ++i)
+                (i <= best.bin ? best.left : best.right).extend(bins.box[best.axis][i]);
         return best;
     }
 
-    std::size_t partition(std::size_t b, std::size_t e, const Split& s, const Box3& cbox) {
-        const float ext = cbox.hi[s.axis] - cbox.lo[s.axis];
-        const float scale = static_cast<float>(bins_) * (1.0f - 1e-6f) / ext;
-        auto it = std::partition(refs_.begin() + static_cast<std::ptrdiff_t>(b),
-                                 refs_.begin() + static_cast<std::ptrdiff_t>(e),
-                                 [&](const PrimRef& r) { return bin_of(r, s.axis, cbox, scale) <= s.bin; });
-        return static_cast<std::size_t>(it - refs_.begin());
+    /// Hoare-style partition by bin, gathering each side's centroid bounds on the way.
+    std::size_t partition(std::size_t b, std::size_t e, const Split& s, const Binner& binner,
+                          Box4& lcbox, Box4& rcbox) {
+        std::size_t i = b, j = e;
+        for (;;) {
+            while (i < j && binner.bin(refs_[i], s.axis) <= s.bin)
+                lcbox.extend_centroid(refs_[i++]);
+            while (i < j && binner.bin(refs_[j - 1], s.axis) > s.bin)
+                rcbox.extend_centroid(refs_[--j]);
+            if (i >= j)
+                break;
+            std::swap(refs_[i], refs_[j - 1]);
+        }
+        return i;
     }
 
     void report(std::size_t placed) {

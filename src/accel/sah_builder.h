@@ -6,6 +6,7 @@
 #include <tritrace/math/aabb.h>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace tritrace::detail {
@@ -22,16 +23,21 @@ struct PrimRef {
 
 /// A binary node. Inner nodes have count == 0 and children `first` (left) and `second` (right);
 /// leaves have count > 0 and own refs [first, first + count).
-struct Bvh2Node {
-    Aabb box;
-    std::uint32_t first = 0;
-    std::uint32_t second = 0;
-    std::uint32_t count = 0;
+struct Bvh2Node { // trivially constructible: the builder allocates 2n-1 without touching them
+    float lo[3], hi[3];
+    std::uint32_t first;
+    std::uint32_t second;
+    std::uint32_t count;
     bool is_leaf() const { return count > 0; }
+    float half_area() const {
+        const float dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
+        return dx * dy + dy * dz + dz * dx;
+    }
 };
 
 struct Bvh2 {
-    std::vector<Bvh2Node> nodes; ///< nodes[0] is the root (absent when there are no prims)
+    std::unique_ptr<Bvh2Node[]> nodes; ///< nodes[0] is the root (absent when there are no prims)
+    std::size_t node_count = 0;
 };
 
 /// Builds over `refs`, reordering them so every leaf owns a contiguous run. Deterministic: the

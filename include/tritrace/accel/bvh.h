@@ -40,6 +40,13 @@ struct BvhStats {
     std::size_t memory_bytes = 0;  ///< nodes + packets
 };
 
+/// Where the last build's time went, in milliseconds.
+struct BvhBuildTimes {
+    double prepare_ms = 0;  ///< validation and triangle boxes
+    double sah_ms = 0;      ///< the binary SAH tree
+    double collapse_ms = 0; ///< 8-wide nodes and triangle packets
+};
+
 /// An 8-wide BVH with leaves of 4-triangle packets and the watertight ray-triangle test
 /// (Woop et al. 2013). Built by top-down binned SAH into a binary tree, then collapsed.
 /// Queries are const, noexcept and thread-safe; their results are bit-identical to
@@ -74,6 +81,7 @@ public:
     static Expected<Bvh> load(const std::string& path, const TriangleMesh& mesh);
 
     BvhStats stats() const;
+    const BvhBuildTimes& build_times() const noexcept { return build_times_; }
     std::size_t memory_bytes() const noexcept {
         return nodes_.size() * sizeof(Bvh8Node) + packets_.size() * sizeof(TriPacket4);
     }
@@ -95,6 +103,7 @@ private:
     std::uint64_t mesh_hash_ = 0;
     std::uint32_t triangle_count_ = 0; ///< of the mesh built from, degenerate ones included
     SimdPath path_ = default_simd_path();
+    BvhBuildTimes build_times_;
 };
 
 } // namespace tritrace
