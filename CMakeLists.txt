@@ -57,7 +57,8 @@ add_library(tritrace INTERFACE)
 target_link_libraries(tritrace INTERFACE tritrace_render tritrace_io)
 
 add_executable(tritrace_cli src/cli/main.cpp src/cli/options.cpp src/cli/scene_setup.cpp
-               src/cli/render_command.cpp src/cli/trace_command.cpp src/cli/info_command.cpp)
+               src/cli/render_command.cpp src/cli/trace_command.cpp src/cli/info_command.cpp
+               src/cli/rays_command.cpp)
 set_target_properties(tritrace_cli PROPERTIES OUTPUT_NAME tritrace)
 target_link_libraries(tritrace_cli PRIVATE tritrace CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
                       tritrace_warnings)

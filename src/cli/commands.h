@@ -5,6 +5,7 @@
 #include <tritrace/core/error.h>
 #include <tritrace/math/vec3.h>
 
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -40,6 +41,16 @@ struct TraceArgs {
     AccelArgs accel;
 };
 
+struct RaysArgs {
+    std::string scene, output;
+    std::string kind = "primary";
+    int width = 1024, height = 1024;
+    std::uint64_t seed = 1;
+    std::optional<Vec3> eye, target, up, light;
+    float fov = 45.0f;
+    AccelArgs accel;
+};
+
 struct InfoArgs {
     std::string scene;
     bool json = false;
@@ -48,10 +59,12 @@ struct InfoArgs {
 void add_render_options(CLI::App& app, RenderArgs& args);
 void add_trace_options(CLI::App& app, TraceArgs& args);
 void add_info_options(CLI::App& app, InfoArgs& args);
+void add_rays_options(CLI::App& app, RaysArgs& args);
 
 int run_render(const RenderArgs& args);
 int run_trace(const TraceArgs& args);
 int run_info(const InfoArgs& args);
+int run_rays(const RaysArgs& args);
 
 /// Prints "tritrace: error: <error>" to stderr and returns kExitFailure.
 int report(const Error& error);

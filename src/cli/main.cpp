@@ -22,6 +22,11 @@ int main(int argc, char** argv) {
         app.add_subcommand("trace", "Answer a batch of rays from a .rays file into a .hits file");
     add_trace_options(*trace_cmd, trace);
 
+    RaysArgs rays;
+    CLI::App* rays_cmd =
+        app.add_subcommand("rays", "Write a benchmark ray set (primary, diffuse or shadow) for a scene");
+    add_rays_options(*rays_cmd, rays);
+
     InfoArgs info;
     CLI::App* info_cmd = app.add_subcommand("info", "Print statistics about a scene file");
     add_info_options(*info_cmd, info);
@@ -44,6 +49,8 @@ int main(int argc, char** argv) {
             return run_render(render);
         if (trace_cmd->parsed())
             return run_trace(trace);
+        if (rays_cmd->parsed())
+            return run_rays(rays);
         if (info_cmd->parsed())
             return run_info(info);
     } catch (const std::exception& e) {

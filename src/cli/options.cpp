@@ -96,6 +96,27 @@ void add_info_options(CLI::App& app, InfoArgs& a) {
     app.add_flag("--json", a.json, "Print one JSON object instead of text");
 }
 
+void add_rays_options(CLI::App& app, RaysArgs& a) {
+    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
+    app.add_option("-o,--output", a.output, "Ray file to write (.rays)")->required();
+    app.add_option("--kind", a.kind,
+                   "primary: one ray per pixel; diffuse: a cosine-weighted bounce from each primary "
+                   "hit; shadow: from each primary hit to a point light")
+        ->check(CLI::IsMember({"primary", "diffuse", "shadow"}))
+        ->capture_default_str();
+    app.add_option("--width", a.width, "Camera width in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
+    app.add_option("--height", a.height, "Camera height in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
+    app.add_option("--seed", a.seed, "Seed for diffuse directions")->capture_default_str();
+    add_vec3_option(app, "--eye", a.eye, "Camera position (default: framed from the scene bounds)");
+    add_vec3_option(app, "--target", a.target, "Point the camera looks at (default: scene centre)");
+    add_vec3_option(app, "--up", a.up, "Up direction (default: 0,1,0)");
+    add_vec3_option(app, "--light", a.light, "Point light for shadow rays (default: above the scene)");
+    app.add_option("--fov", a.fov, "Vertical field of view in degrees")
+        ->check(CLI::Range(0.01f, 179.9f))
+        ->capture_default_str();
+    add_accel_options(app, a.accel);
+}
+
 int report(const Error& error) {
     fmt::print(stderr, "tritrace: error: {}\n", error.to_string());
     return kExitFailure;

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages tritrace needs to build and test, when any is missing.
+# Idempotent: does nothing (and needs no network) when everything is already installed.
+# Usage: scripts/install-deps.sh [--bench]   (--bench adds Embree, for bench/run.sh only)
+set -euo pipefail
+packages=(cmake ninja-build g++ clang libtbb-dev libfmt-dev libcli11-dev libstb-dev
+          nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev)
+if [[ "${1:-}" == "--bench" ]]; then
+  packages+=(libembree-dev linux-perf)
+fi
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "install-deps: installing ${missing[*]}" >&2
+  sudo=""
+  [[ $(id -u) -ne 0 ]] && sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,221 @@
+// SPDX-License-Identifier: MIT
+// End-to-end: the `tritrace` binary against the oracle, the golden image, and its error paths.
+#include "../support/generators.h"
+
+#include <tritrace/accel/brute_force.h>
+#include <tritrace/geometry/kernels.h>
+#include <tritrace/io/mesh_io.h>
+#include <tritrace/io/ray_file.h>
+#include <tritrace/render/image.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sys/wait.h>
+
+namespace tritrace {
+namespace {
+
+const std::string kCli = TT_CLI_PATH;
+const std::string kSrc = TT_SOURCE_DIR;
+const std::string kOut = TT_BINARY_DIR "/cli_test";
+
+struct CliRun {
+    int code;
+    std::string out, err;
+};
+
+/// Runs `tritrace ARGS`, capturing stdout and stderr.
+CliRun run(const std::string& args) {
+    std::filesystem::create_directories(kOut);
+    const std::string err_path = kOut + "/stderr.txt";
+    const std::string cmd = kCli + " " + args + " 2>" + err_path + " </dev/null";
+    FILE* p = popen(cmd.c_str(), "r");
+    CliRun r{-1, {}, {}};
+    std::array<char, 4096> buf;
+    std::size_t n;
+    while ((n = fread(buf.data(), 1, buf.size(), p)) > 0)
+        r.out.append(buf.data(), n);
+    const int status = pclose(p);
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::ifstream e(err_path);
+    r.err.assign(std::istreambuf_iterator<char>(e), {});
+    return r;
+}
+
+nlohmann::json last_json_line(const std::string& out) {
+    const std::size_t end = out.find_last_not_of('\n');
+    const std::size_t begin = out.find_last_of('\n', end);
+    return nlohmann::json::parse(out.substr(begin == std::string::npos ? 0 : begin + 1));
+}
+
+void write_text(const std::string& path, const std::string& text) {
+    std::ofstream(path, std::ios::binary) << text;
+}
+
+TEST(Cli, HelpAndUsageErrors) {
+    EXPECT_EQ(run("--help").code, 0);
+    for (const char* sub : {"render", "trace", "info", "rays"}) {
+        const CliRun r = run(std::string(sub) + " --help");
+        EXPECT_EQ(r.code, 0) << sub;
+        EXPECT_NE(r.out.find("--"), std::string::npos) << sub;
+    }
+    EXPECT_EQ(run("").code, 2);
+    EXPECT_EQ(run("frobnicate").code, 2);
+    EXPECT_EQ(run("render " + kSrc + "/examples/bunny.obj").code, 2) << "-o is required";
+    EXPECT_EQ(run("render x.obj -o y.png --width 0").code, 2);
+    EXPECT_EQ(run("render x.obj -o y.png --eye 1,2").code, 2);
+    EXPECT_EQ(run("render x.obj -o y.png --eye 1,2,nan").code, 2);
+    EXPECT_EQ(run("trace a.obj b.rays -o c.hits --accel octree").code, 2);
+    EXPECT_EQ(run("trace a.obj b.rays -o c.hits --bogus").code, 2);
+    const CliRun same = run("render " + kSrc + "/examples/bunny.obj -o " + kOut + "/x.png --eye 0,0,0 --target 0,0,0");
+    EXPECT_EQ(same.code, 2);
+    EXPECT_NE(same.err.find("eye and target"), std::string::npos) << same.err;
+}
+
+TEST(Cli, InputErrorsNameTheFileAndLine) {
+    const CliRun missing = run("info " + kOut + "/nope.obj");
+    EXPECT_EQ(missing.code, 1);
+    EXPECT_NE(missing.err.find("nope.obj"), std::string::npos) << missing.err;
+    write_text(kOut + "/bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n");
+    const CliRun bad = run("render " + kOut + "/bad.obj -o " + kOut + "/bad.png");
+    EXPECT_EQ(bad.code, 1);
+    EXPECT_NE(bad.err.find("bad.obj:4:"), std::string::npos) << bad.err;
+    write_text(kOut + "/bad.rays", "TTRAYS01\x05");
+    const CliRun rays = run("trace " + kSrc + "/examples/bunny.obj " + kOut + "/bad.rays -o " + kOut + "/x.hits");
+    EXPECT_EQ(rays.code, 1);
+    EXPECT_NE(rays.err.find("bad.rays"), std::string::npos) << rays.err;
+    EXPECT_FALSE(std::filesystem::exists(kOut + "/x.hits"));
+}
+
+TEST(Cli, FailedRunLeavesExistingOutputIntact) {
+    write_text(kOut + "/keep.png", "precious");
+    write_text(kOut + "/broken.obj", "v 0 0 0\nf 1 1\n");
+    EXPECT_EQ(run("render " + kOut + "/broken.obj -o " + kOut + "/keep.png").code, 1);
+    std::ifstream in(kOut + "/keep.png");
+    std::string text((std::istreambuf_iterator<char>(in)), {});
+    EXPECT_EQ(text, "precious");
+}
+
+TEST(Cli, InfoReportsCountsAndBounds) {
+    const CliRun r = run("info --json " + kSrc + "/examples/bunny.obj");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto j = last_json_line(r.out);
+    EXPECT_EQ(j["triangles"], 3674);
+    EXPECT_EQ(j["vertices"], 1839);
+    EXPECT_EQ(j["degenerate"], 0);
+    EXPECT_TRUE(j.contains("bounds_min") && j.contains("load_ms"));
+}
+
+/// Rays from the camera plus random ones, written to a .rays file.
+std::vector<Ray> mixed_rays(const TriangleMesh& mesh) {
+    std::vector<Ray> rays = test::make_random_rays(7, 3000);
+    const Aabb b = mesh.bounds();
+    for (Ray& r : rays) { // scale the random rays to the scene
+        r.org = b.center() + r.org * (0.6f * length(b.extent()));
+        r.dir = r.dir * length(b.extent());
+    }
+    rays[0].org.x = std::numeric_limits<float>::quiet_NaN();
+    rays[1].t_max = 0;
+    return rays;
+}
+
+TEST(Cli, TraceMatchesTheOracleForBothQueries) {
+    const std::string scene = kSrc + "/examples/bunny.obj";
+    const auto mesh = load_mesh(scene);
+    ASSERT_TRUE(mesh);
+    const std::vector<Ray> rays = mixed_rays(*mesh);
+    ASSERT_TRUE(write_rays(kOut + "/mixed.rays", rays));
+    const BruteForce<WatertightKernel, float> oracle(*mesh);
+    for (const char* accel : {"bvh", "brute"}) {
+        const CliRun r = run("trace " + scene + " " + kOut + "/mixed.rays -o " + kOut + "/mixed.hits --repeat 3 --accel " + accel);
+        ASSERT_EQ(r.code, 0) << r.err;
+        const auto j = last_json_line(r.out);
+        for (const char* key : {"triangles", "rays", "build_ms", "trace_ms", "mrays_per_s"})
+            EXPECT_TRUE(j.contains(key)) << key;
+        EXPECT_EQ(j["rays"], rays.size());
+        const auto hits = read_hits(kOut + "/mixed.hits");
+        ASSERT_TRUE(hits);
+        ASSERT_EQ(hits->size(), rays.size());
+        std::size_t found = 0;
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            const Hit want = oracle.intersect(rays[i]);
+            ASSERT_EQ((*hits)[i].prim, want.prim) << accel << " ray " << i;
+            EXPECT_EQ((*hits)[i].t, want.t);
+            EXPECT_EQ((*hits)[i].u, want.u);
+            found += want.found();
+        }
+        EXPECT_GT(found, 100u);
+        const CliRun o = run("trace " + scene + " " + kOut + "/mixed.rays -o " + kOut + "/occ.hits --occlusion --accel " + accel);
+        ASSERT_EQ(o.code, 0) << o.err;
+        const auto occ = read_hits(kOut + "/occ.hits");
+        ASSERT_TRUE(occ);
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            ASSERT_EQ((*occ)[i].prim != kInvalidPrim, oracle.occluded(rays[i])) << "ray " << i;
+            if ((*occ)[i].prim == kInvalidPrim) {
+                EXPECT_TRUE(std::isinf((*occ)[i].t));
+            } else {
+                EXPECT_LE((*occ)[i].t, rays[i].t_max);
+            }
+        }
+    }
+}
+
+TEST(Cli, TraceAgreesWithOracleOnSharedScenes) {
+    const std::string scene = kSrc + "/../shared/scenes/cylinder_engine.obj";
+    if (!std::filesystem::exists(scene))
+        GTEST_SKIP() << "../shared/scenes not present";
+    ASSERT_EQ(run("rays " + scene + " -o " + kOut + "/engine.rays --width 64 --height 64").code, 0);
+    const CliRun r = run("trace " + scene + " " + kOut + "/engine.rays -o " + kOut + "/engine.hits");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto mesh = load_mesh(scene);
+    const auto rays = read_rays(kOut + "/engine.rays");
+    const auto hits = read_hits(kOut + "/engine.hits");
+    ASSERT_TRUE(mesh && rays && hits);
+    const BruteForce<WatertightKernel, float> oracle(*mesh);
+    for (std::size_t i = 0; i < rays->size(); i += 7) {
+        const Hit want = oracle.intersect((*rays)[i]);
+        ASSERT_EQ((*hits)[i].prim, want.prim) << "ray " << i;
+        EXPECT_EQ((*hits)[i].t, want.t);
+    }
+}
+
+TEST(Cli, RenderMatchesGoldenImage) {
+    const std::string golden = kSrc + "/tests/golden/bunny_headlight_128.pfm";
+    const std::string actual = kOut + "/bunny_headlight_128.pfm";
+    const CliRun r = run("render " + kSrc + "/examples/bunny.obj -o " + actual + " --width 128 --height 128");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto want = read_image(golden);
+    const auto got = read_image(actual);
+    ASSERT_TRUE(want) << want.error().to_string();
+    ASSERT_TRUE(got);
+    ASSERT_EQ(got->width, want->width);
+    ASSERT_EQ(got->height, want->height);
+    std::size_t beyond = 0;
+    Image diff(got->width, got->height);
+    for (std::size_t i = 0; i < want->pixels.size(); ++i) {
+        const Vec3 d = got->pixels[i] - want->pixels[i];
+        const float e = std::max({std::fabs(d.x), std::fabs(d.y), std::fabs(d.z)});
+        diff.pixels[i] = {e * 10, e * 10, e * 10};
+        beyond += e > 0.02f;
+    }
+    if (beyond > want->pixels.size() / 200) {
+        ASSERT_TRUE(write_image(kOut + "/bunny_headlight_128.diff.pfm", diff));
+        FAIL() << beyond << " pixels differ by more than 0.02; see " << actual << " and the .diff.pfm beside it";
+    }
+    // PNG output and the summary line.
+    const CliRun png = run("render " + kSrc + "/examples/bunny.obj -o " + kOut + "/bunny.png --width 64 --height 48 --threads 1");
+    ASSERT_EQ(png.code, 0) << png.err;
+    EXPECT_TRUE(last_json_line(png.out).contains("render_ms"));
+    std::ifstream f(kOut + "/bunny.png", std::ios::binary);
+    char magic[4] = {};
+    f.read(magic, 4);
+    EXPECT_EQ(std::string(magic + 1, 3), "PNG");
+}
+
+} // namespace
+} // namespace tritrace
