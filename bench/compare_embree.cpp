@@ -30,6 +30,8 @@ struct Options {
     int repeat = 5;
     int width = 1024;
     std::string json_out;
+    BvhBuildConfig build;
+    bool tritrace_only = false;
 };
 
 double median(std::vector<double> v) {
@@ -231,6 +233,14 @@ int main(int argc, char** argv) {
             opt.width = std::stoi(next());
         else if (a == "--json")
             opt.json_out = next();
+        else if (a == "--leaf")
+            opt.build.max_leaf_size = std::stoul(next());
+        else if (a == "--traversal-cost")
+            opt.build.traversal_cost = std::stof(next());
+        else if (a == "--quality") {
+            const std::string q = next();
+            opt.build.quality = q == "fast" ? BuildQuality::Fast : q == "high" ? BuildQuality::High : BuildQuality::Medium;
+        }
         else if (a == "--threads") {
             opt.threads.clear();
             std::string s = next();
@@ -240,7 +250,8 @@ int main(int argc, char** argv) {
                 p = c == std::string::npos ? s.size() : c + 1;
             }
         } else if (a == "-h" || a == "--help") {
-            fmt::print("usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT] SCENE...\n");
+            fmt::print("usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
+                       "                      [--leaf N] [--traversal-cost C] [--quality fast|medium|high] SCENE...\n");
             return 0;
         } else
             opt.scenes.push_back(a);
@@ -269,7 +280,7 @@ int main(int argc, char** argv) {
         for (int k = 0; k < 3; ++k) {
             with_thread_limit(max_threads, [&] {
                 Timer timer;
-                bvh = std::make_unique<Bvh>(Bvh::build(*mesh));
+                bvh = std::make_unique<Bvh>(Bvh::build(*mesh, opt.build));
                 tt_build.push_back(timer.elapsed_ms());
             });
             em.reset();

@@ -116,6 +116,16 @@ Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
     return hit;
 }
 
+Hit Bvh::intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const noexcept {
+    Hit hit;
+    std::uint32_t c[2];
+    const detail::BvhView view{nodes_.data(), packets_.data(), root_.bits};
+    detail::traverse_scalar_counted(view, &ray, &hit, c, 1, q);
+    counts.nodes = c[0];
+    counts.packets = c[1];
+    return hit;
+}
+
 void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const {
     if (rays.size() != hits.size())
         throw std::invalid_argument("Bvh::intersect: rays and hits differ in size");

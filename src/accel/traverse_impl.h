@@ -95,8 +95,24 @@ struct StackEntry {
     float dist;
 };
 
-template <class Ops, bool AnyHit>
-void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::uint32_t& out_prim) {
+/// Per-ray work counters, filled when the Count template flag is set.
+struct WorkCounts {
+    std::uint32_t nodes, packets;
+};
+
+/// Starts loading what `ref` points to (a node or a leaf's first packet): the box test of the
+/// current node or the sort overlaps with the miss.
+inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
+    const char* p = (ref & kLeafBit) ? reinterpret_cast<const char*>(bvh.packets + (ref & ((1u << 27) - 1)))
+                                     : reinterpret_cast<const char*>(bvh.nodes + ref);
+    __builtin_prefetch(p);
+    __builtin_prefetch(p + 64);
+    __builtin_prefetch(p + 128);
+}
+
+template <class Ops, bool AnyHit, bool Count = false>
+void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::uint32_t& out_prim,
+               WorkCounts* counts = nullptr) {
     out_tuv[0] = __builtin_inff();
     out_tuv[1] = out_tuv[2] = 0.0f;
     out_prim = kInvalidPrim;
@@ -116,6 +132,8 @@ void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::ui
             const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
             for (std::uint32_t k = 0; k < count; ++k) {
                 const TriPacket4& pk = bvh.packets[first + k];
+                if constexpr (Count)
+                    ++counts->packets;
                 float t[4], u[4], v[4];
                 unsigned m = Ops::packet(pk, regs, pre, best_t, t, u, v);
                 while (m) {
@@ -139,6 +157,8 @@ void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::ui
             }
         } else {
             const Bvh8Node& node = bvh.nodes[ref];
+            if constexpr (Count)
+                ++counts->nodes;
             float dist[8];
             unsigned m = Ops::node(node, regs, pre, best_t, dist);
             if (m) {
@@ -156,6 +176,17 @@ void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::ui
                         stack[sp++] = {node.child[i].bits, dist[i]};
                     }
                 } else {
+                    const int second = __builtin_ctz(m);
+                    m &= m - 1;
+                    if (!m) { // two children, the most common case: push the far one
+                        const bool swap = dist[second] < dist[first];
+                        const int near = swap ? second : first, far = swap ? first : second;
+                        stack[sp++] = {node.child[far].bits, dist[far]};
+                        prefetch_ref(bvh, node.child[far].bits);
+                        ref = node.child[near].bits;
+                        continue;
+                    }
+                    m |= 1u << second;
                     // Push the children far to near, so the nearest is popped first. Insertion
                     // sort of at most 8 entries, in place on the stack, by decreasing distance.
                     const int base = sp;
@@ -173,6 +204,8 @@ void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::ui
                     }
                 }
                 ref = stack[--sp].ref;
+                for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
+                    prefetch_ref(bvh, stack[k].ref);
                 continue;
             }
         }

@@ -70,4 +70,22 @@ void traverse_scalar(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t
     trace_range<Ops>(bvh, rays, hits, count, q);
 }
 
+void traverse_scalar_counted(const BvhView& bvh, const Ray* rays, Hit* hits, std::uint32_t* counts,
+                             std::size_t count, Query q) noexcept {
+    for (std::size_t i = 0; i < count; ++i) {
+        float r[8];
+        __builtin_memcpy(r, &rays[i], sizeof r);
+        float tuv[3];
+        std::uint32_t prim;
+        WorkCounts c{0, 0};
+        if (q == Query::AnyHit)
+            trace_one<Ops, true, true>(bvh, r, tuv, prim, &c);
+        else
+            trace_one<Ops, false, true>(bvh, r, tuv, prim, &c);
+        hits[i] = Hit{tuv[0], tuv[1], tuv[2], prim};
+        counts[2 * i] = c.nodes;
+        counts[2 * i + 1] = c.packets;
+    }
+}
+
 } // namespace tritrace::detail

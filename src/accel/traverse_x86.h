@@ -68,6 +68,9 @@ struct X86PacketOps {
         }
         const __m128 neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(U, zero), _mm_cmplt_ps(V, zero)), _mm_cmplt_ps(W, zero));
         const __m128 pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(U, zero), _mm_cmpgt_ps(V, zero)), _mm_cmpgt_ps(W, zero));
+        // Most packets fail here: skip the division when no lane is inside all three edges.
+        if (_mm_movemask_ps(_mm_and_ps(neg, pos)) == 0xF)
+            return 0;
         const __m128 det = _mm_add_ps(_mm_add_ps(U, V), W);
         const __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(U, _mm_mul_ps(g.sz, a_kz)),
                                                _mm_mul_ps(V, _mm_mul_ps(g.sz, b_kz))),

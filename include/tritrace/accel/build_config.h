@@ -16,7 +16,7 @@ struct BvhBuildConfig {
     BuildQuality quality = BuildQuality::Medium;
     /// Most triangles in one leaf (1..16). Leaves are stored as packets of 4 triangles, so 4 or
     /// 8 fill the SIMD lanes.
-    std::size_t max_leaf_size = 4;
+    std::size_t max_leaf_size = 8;
     /// SAH cost of visiting a node, relative to one triangle test.
     float traversal_cost = 1.0f;
     /// Called from the building thread with the fraction of primitives placed so far (0..1).

@@ -69,6 +69,14 @@ public:
     /// Throws std::invalid_argument when the spans differ in size.
     void intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q = Query::Closest) const;
 
+    /// Work done by one query: 8-wide nodes whose boxes were tested, and 4-triangle packets.
+    struct WorkCounts {
+        std::uint32_t nodes = 0, packets = 0;
+    };
+    /// intersect() on the portable path, also reporting the work (for heat maps and tuning;
+    /// the same on every path, as they visit nodes in the same order).
+    Hit intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const noexcept;
+
     /// Recomputes triangle data and boxes after vertices moved; the topology (triangle list)
     /// must be the one built from. The tree is kept, so its quality falls with large motion.
     /// Throws std::invalid_argument when the mesh differs in triangle count.
