@@ -43,7 +43,8 @@ function(tritrace_library name)
 endfunction()
 
 # The layers of docs/architecture.md; each links only the ones below it.
-tritrace_library(tritrace_core SOURCES src/core/parallel.cpp src/core/file.cpp PRIVATE_DEPS TBB::tbb)
+tritrace_library(tritrace_core SOURCES src/core/parallel.cpp src/core/file.cpp src/core/memory.cpp
+                 PRIVATE_DEPS TBB::tbb)
 tritrace_library(tritrace_geometry SOURCES src/geometry/mesh.cpp DEPS tritrace_core)
 add_subdirectory(src/accel)
 tritrace_library(tritrace_scene SOURCES src/scene/scene.cpp src/scene/accelerators.cpp

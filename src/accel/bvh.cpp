@@ -81,7 +81,7 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
         throw std::length_error("Bvh::build: too many triangles");
     // Boxes of the triangles that can be hit, in parallel; degenerate ones are left out.
     const std::size_t n = mesh.triangle_count();
-    std::vector<detail::PrimRef> refs(n);
+    LargeVector<detail::PrimRef> refs(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
             const auto c = mesh.corners(i);

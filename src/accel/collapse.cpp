@@ -32,7 +32,7 @@ namespace {
 
 class Collapser {
 public:
-    Collapser(const Bvh2& b, const std::vector<PrimRef>& refs, const TriangleMesh& mesh)
+    Collapser(const Bvh2& b, const LargeVector<PrimRef>& refs, const TriangleMesh& mesh)
         : b_(b)
         , refs_(refs)
         , mesh_(mesh) {}
@@ -132,7 +132,7 @@ private:
     }
 
     const Bvh2& b_;
-    const std::vector<PrimRef>& refs_;
+    const LargeVector<PrimRef>& refs_;
     const TriangleMesh& mesh_;
     WideBvh* out_ = nullptr;
     std::uint32_t next_packet_ = 0;
@@ -141,7 +141,7 @@ private:
 
 } // namespace
 
-WideBvh collapse_to_bvh8(const Bvh2& bvh2, const std::vector<PrimRef>& refs, const TriangleMesh& mesh) {
+WideBvh collapse_to_bvh8(const Bvh2& bvh2, const LargeVector<PrimRef>& refs, const TriangleMesh& mesh) {
     return Collapser(bvh2, refs, mesh).run();
 }
 

@@ -5,6 +5,7 @@
 #include "sah_builder.h"
 
 #include <tritrace/accel/bvh_node.h>
+#include <tritrace/core/memory.h>
 #include <tritrace/geometry/mesh.h>
 
 #include <vector>
@@ -12,15 +13,15 @@
 namespace tritrace::detail {
 
 struct WideBvh {
-    std::vector<Bvh8Node> nodes;
-    std::vector<TriPacket4> packets;
+    LargeVector<Bvh8Node> nodes;
+    LargeVector<TriPacket4> packets;
     NodeRef root;
 };
 
 /// Collapses `bvh2` (whose leaves own runs of `refs`) into 8-wide nodes, greedily opening the
 /// child with the largest surface area until 8 slots are used. Nodes are numbered in depth-first
 /// pre-order (a parent before its children), so the layout depends only on the tree.
-WideBvh collapse_to_bvh8(const Bvh2& bvh2, const std::vector<PrimRef>& refs, const TriangleMesh& mesh);
+WideBvh collapse_to_bvh8(const Bvh2& bvh2, const LargeVector<PrimRef>& refs, const TriangleMesh& mesh);
 
 /// Fills lane `lane` of a packet with triangle `prim` of `mesh`.
 void set_packet_lane(TriPacket4& packet, int lane, std::uint32_t prim, const TriangleMesh& mesh);

@@ -94,30 +94,49 @@ struct Split {
     Box4 left = Box4::empty(), right = Box4::empty(); // exact bounds of both sides, from the bins
 };
 
-/// Maps a doubled centroid to its bin on one axis; the same arithmetic for binning and
-/// partitioning, so both agree on every primitive.
+/// Maps a doubled centroid to its bin on each axis; the same arithmetic for binning and
+/// partitioning, so both agree on every primitive. The float is clamped to [0, last] before it
+/// is truncated, so out-of-range values never reach the integer conversion.
 struct Binner {
-    float origin[3], scale[3];
+    alignas(16) float origin[4];
+    alignas(16) float scale[4];
+    float last_f;
     int last;
 
     int count() const { return last + 1; }
 
-    Binner(const Box4& cbox, int bins) : last(bins - 1) {
+    Binner(const Box4& cbox, int bins) : last_f(static_cast<float>(bins - 1)), last(bins - 1) {
         for (int a = 0; a < 3; ++a) {
             const float ext = cbox.hi[a] - cbox.lo[a];
             origin[a] = cbox.lo[a];
             scale[a] = ext > 0 ? static_cast<float>(bins) * (1.0f - 1e-6f) / ext : 0.0f;
         }
+        origin[3] = scale[3] = 0;
     }
+    float position(const PrimRef& r, int a) const { return (r.centroid2(a) - origin[a]) * scale[a]; }
     int bin(const PrimRef& r, int a) const {
-        const int i = static_cast<int>((r.centroid2(a) - origin[a]) * scale[a]);
-        return i < 0 ? 0 : (i > last ? last : i);
+        const float f = position(r, a);
+        return static_cast<int>(f > 0 ? (f < last_f ? f : last_f) : 0.0f);
     }
+    /// The bins of all three axes at once.
+    void bins3(const PrimRef& r, int out[4]) const {
+#if defined(__SSE2__)
+        const __m128 c = _mm_add_ps(_mm_loadu_ps(r.lo), _mm_loadu_ps(r.hi));
+        __m128 f = _mm_mul_ps(_mm_sub_ps(c, _mm_load_ps(origin)), _mm_load_ps(scale));
+        f = _mm_min_ps(_mm_max_ps(f, _mm_setzero_ps()), _mm_set1_ps(last_f));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_cvttps_epi32(f));
+#else
+        for (int a = 0; a < 3; ++a)
+            out[a] = bin(r, a);
+#endif
+    }
+    /// bin(r, a) <= k, without the conversion: for k < last the two are the same test.
+    bool left_of(const PrimRef& r, int a, float k_plus_1) const { return position(r, a) < k_plus_1; }
 };
 
 class Builder {
 public:
-    Builder(std::vector<PrimRef>& refs, const BvhBuildConfig& cfg)
+    Builder(LargeVector<PrimRef>& refs, const BvhBuildConfig& cfg)
         : refs_(refs)
         , cfg_(cfg)
         , bins_(cfg.quality == BuildQuality::Fast ? 8 : cfg.quality == BuildQuality::High ? 64 : 16)
@@ -127,8 +146,8 @@ public:
         Bvh2 out;
         if (refs_.empty())
             return out;
-        out.nodes = std::make_unique_for_overwrite<Bvh2Node[]>(2 * refs_.size() - 1);
-        nodes_ = out.nodes.get();
+        out.nodes.resize(2 * refs_.size() - 1); // default-initialised: no clearing
+        nodes_ = out.nodes.data();
         next_node_ = 1;
         Box4 box = Box4::empty(), cbox = Box4::empty();
         bounds(0, refs_.size(), box, cbox);
@@ -189,7 +208,7 @@ private:
             return;
         }
         // Small nodes get fewer bins: the sweep's fixed cost would otherwise dominate them.
-        const int bins = static_cast<int>(std::clamp<std::size_t>(n, 4, static_cast<std::size_t>(bins_)));
+        const int bins = static_cast<int>(std::clamp<std::size_t>(n / 2, 4, static_cast<std::size_t>(bins_)));
         const Binner binner(cbox, bins);
         const Split split = depth < kSahDepth ? find_split(b, e, binner) : Split{};
         const float area = box.half_area();
@@ -229,10 +248,11 @@ private:
         auto fill = [&](std::size_t i0, std::size_t i1, Bins& bins) {
             for (std::size_t i = i0; i < i1; ++i) {
                 const PrimRef& r = refs_[i];
+                int k[4];
+                binner.bins3(r, k);
                 for (int a = 0; a < 3; ++a) {
-                    const int k = binner.bin(r, a);
-                    bins.box[a][k].extend(r);
-                    ++bins.count[a][k];
+                    bins.box[a][k[a]].extend(r);
+                    ++bins.count[a][k[a]];
                 }
             }
         };
@@ -287,16 +307,44 @@ private:
     /// Hoare-style partition by bin, gathering each side's centroid bounds on the way.
     std::size_t partition(std::size_t b, std::size_t e, const Split& s, const Binner& binner,
                           Box4& lcbox, Box4& rcbox) {
+        const int axis = s.axis;
+        const float k1 = static_cast<float>(s.bin + 1);
+        PrimRef* refs = refs_.data();
         std::size_t i = b, j = e;
+#if defined(__SSE2__)
+        __m128 llo = _mm_load_ps(lcbox.lo), lhi = _mm_load_ps(lcbox.hi);
+        __m128 rlo = _mm_load_ps(rcbox.lo), rhi = _mm_load_ps(rcbox.hi);
+        auto centroid = [](const PrimRef& r) { return _mm_add_ps(_mm_loadu_ps(r.lo), _mm_loadu_ps(r.hi)); };
         for (;;) {
-            while (i < j && binner.bin(refs_[i], s.axis) <= s.bin)
-                lcbox.extend_centroid(refs_[i++]);
-            while (i < j && binner.bin(refs_[j - 1], s.axis) > s.bin)
-                rcbox.extend_centroid(refs_[--j]);
+            while (i < j && binner.left_of(refs[i], axis, k1)) {
+                const __m128 c = centroid(refs[i++]);
+                llo = _mm_min_ps(llo, c);
+                lhi = _mm_max_ps(lhi, c);
+            }
+            while (i < j && !binner.left_of(refs[j - 1], axis, k1)) {
+                const __m128 c = centroid(refs[--j]);
+                rlo = _mm_min_ps(rlo, c);
+                rhi = _mm_max_ps(rhi, c);
+            }
             if (i >= j)
                 break;
-            std::swap(refs_[i], refs_[j - 1]);
+            std::swap(refs[i], refs[j - 1]);
         }
+        _mm_store_ps(lcbox.lo, llo);
+        _mm_store_ps(lcbox.hi, lhi);
+        _mm_store_ps(rcbox.lo, rlo);
+        _mm_store_ps(rcbox.hi, rhi);
+#else
+        for (;;) {
+            while (i < j && binner.left_of(refs[i], axis, k1))
+                lcbox.extend_centroid(refs[i++]);
+            while (i < j && !binner.left_of(refs[j - 1], axis, k1))
+                rcbox.extend_centroid(refs[--j]);
+            if (i >= j)
+                break;
+            std::swap(refs[i], refs[j - 1]);
+        }
+#endif
         return i;
     }
 
@@ -314,7 +362,7 @@ private:
             cancelled_ = true;
     }
 
-    std::vector<PrimRef>& refs_;
+    LargeVector<PrimRef>& refs_;
     const BvhBuildConfig& cfg_;
     const int bins_;
     const std::size_t max_leaf_;
@@ -327,7 +375,7 @@ private:
 
 } // namespace
 
-Bvh2 build_sah_bvh2(std::vector<PrimRef>& refs, const BvhBuildConfig& config) {
+Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config) {
     return Builder(refs, config).run();
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <tritrace/accel/build_config.h>
+#include <tritrace/core/memory.h>
 #include <tritrace/math/aabb.h>
 
 #include <cstdint>
@@ -36,13 +37,13 @@ struct Bvh2Node { // trivially constructible: the builder allocates 2n-1 without
 };
 
 struct Bvh2 {
-    std::unique_ptr<Bvh2Node[]> nodes; ///< nodes[0] is the root (absent when there are no prims)
+    LargeVector<Bvh2Node> nodes; ///< nodes[0] is the root (absent when there are no prims)
     std::size_t node_count = 0;
 };
 
 /// Builds over `refs`, reordering them so every leaf owns a contiguous run. Deterministic: the
 /// tree depends only on the input, not on the thread count (node numbering may differ).
 /// Throws BuildCancelled when config.progress returns false.
-Bvh2 build_sah_bvh2(std::vector<PrimRef>& refs, const BvhBuildConfig& config);
+Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config);
 
 } // namespace tritrace::detail

@@ -11,6 +11,7 @@
 #include <tritrace/accel/build_config.h>
 #include <tritrace/accel/bvh_node.h>
 #include <tritrace/core/error.h>
+#include <tritrace/core/memory.h>
 #include <tritrace/geometry/hit.h>
 #include <tritrace/geometry/mesh.h>
 #include <tritrace/geometry/ray.h>
@@ -105,8 +106,8 @@ public:
     static std::uint64_t mesh_hash(const TriangleMesh& mesh) noexcept;
 
 private:
-    std::vector<Bvh8Node> nodes_;
-    std::vector<TriPacket4> packets_;
+    LargeVector<Bvh8Node> nodes_;
+    LargeVector<TriPacket4> packets_;
     NodeRef root_;
     std::uint64_t mesh_hash_ = 0;
     std::uint32_t triangle_count_ = 0; ///< of the mesh built from, degenerate ones included
