@@ -8,6 +8,7 @@
 //
 // Ops must provide:
 //   struct RayRegs; static RayRegs setup(const RayPre&);
+//   template <bool Robust>
 //   static unsigned node(const Bvh8Node&, const RayRegs&, const RayPre&, float t_max, float dist[8]);
 //       bit i set when child i's box overlaps [t_min, t_max] (conservatively); dist[i] its entry
 //   static unsigned packet(const TriPacket4&, const RayRegs&, const RayPre&, float t_max,
@@ -19,6 +20,7 @@ struct RayPre {
     float org[3];
     float dir[3];
     float inv[3]; ///< 1/dir with |dir| clamped to >= 1e-30 (sign kept), so never inf or NaN
+    float inv_near[3], inv_far[3]; ///< inv * kSlackDown, inv * kSlackUp (see below)
     int near_off[3]; ///< per axis: 0 when the ray enters the slab at lo, 8 when at hi
     int kx, ky, kz;
     float sx, sy, sz;
@@ -27,9 +29,14 @@ struct RayPre {
 
 /// Slack for the box test: the entry and exit distances are computed with at most three
 /// roundings each (lo - org, its product with inv, and inv itself), so widening the interval by
-/// 2^-20 of their magnitudes keeps every box that a hit lies in. The widening multiplies by
-/// kSlackDown and kSlackUp and takes the min (entry) or max (exit) of the two products, which
-/// works for either sign and keeps +-inf (the empty slots' distances) from turning into NaN.
+/// 2^-20 of their magnitudes keeps every box that a hit lies in. Two ways, chosen per ray:
+///  * t_min >= 0 (nearly every ray): multiply by inv_near = inv * kSlackDown for entries and by
+///    inv_far = inv * kSlackUp for exits. That shrinks every positive entry and grows every
+///    positive exit by more than the rounding, at no cost per node; negative distances move the
+///    wrong way, but they only matter below t_min = 0, where the clamp to t_min decides anyway.
+///  * t_min < 0: "robust" nodes widen each computed entry/exit by multiplying with both factors
+///    and taking the min (entry) or max (exit), right for either sign; +-inf (the empty slots'
+///    distances) stay infinite instead of turning into NaN.
 constexpr float kSlackDown = 1.0f - 1.0f / (1 << 20);
 constexpr float kSlackUp = 1.0f + 1.0f / (1 << 20);
 
@@ -59,6 +66,8 @@ inline bool setup_ray(const float r[8], RayPre& p) {
         if (abs_f(d) < 1e-30f)
             d = neg ? -1e-30f : 1e-30f;
         p.inv[k] = 1.0f / d;
+        p.inv_near[k] = p.inv[k] * kSlackDown;
+        p.inv_far[k] = p.inv[k] * kSlackUp;
         p.near_off[k] = neg ? 8 : 0;
     }
     // The watertight test's permutation and shear, as WatertightRay<float>::make computes them.
@@ -110,15 +119,9 @@ inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
     __builtin_prefetch(p + 128);
 }
 
-template <class Ops, bool AnyHit, bool Count = false>
-void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::uint32_t& out_prim,
-               WorkCounts* counts = nullptr) {
-    out_tuv[0] = __builtin_inff();
-    out_tuv[1] = out_tuv[2] = 0.0f;
-    out_prim = kInvalidPrim;
-    RayPre pre;
-    if (bvh.root == kEmptyRef || !setup_ray(ray, pre))
-        return;
+template <class Ops, bool AnyHit, bool Count, bool Robust>
+void trace_loop(const BvhView& bvh, const RayPre& pre, float out_tuv[3], std::uint32_t& out_prim,
+                WorkCounts* counts) {
     const typename Ops::RayRegs regs = Ops::setup(pre);
     float best_t = pre.t_max, best_u = 0, best_v = 0;
     std::uint32_t best_prim = kInvalidPrim;
@@ -160,7 +163,7 @@ void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::ui
             if constexpr (Count)
                 ++counts->nodes;
             float dist[8];
-            unsigned m = Ops::node(node, regs, pre, best_t, dist);
+            unsigned m = Ops::template node<Robust>(node, regs, pre, best_t, dist);
             if (m) {
                 const int first = __builtin_ctz(m);
                 m &= m - 1;
@@ -225,6 +228,21 @@ void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::ui
             }
         }
     }
+}
+
+template <class Ops, bool AnyHit, bool Count = false>
+void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::uint32_t& out_prim,
+               WorkCounts* counts = nullptr) {
+    out_tuv[0] = __builtin_inff();
+    out_tuv[1] = out_tuv[2] = 0.0f;
+    out_prim = kInvalidPrim;
+    RayPre pre;
+    if (bvh.root == kEmptyRef || !setup_ray(ray, pre))
+        return;
+    if (pre.t_min >= 0)
+        trace_loop<Ops, AnyHit, Count, false>(bvh, pre, out_tuv, out_prim, counts);
+    else
+        trace_loop<Ops, AnyHit, Count, true>(bvh, pre, out_tuv, out_prim, counts);
 }
 
 template <class Ops>

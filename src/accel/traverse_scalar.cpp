@@ -11,6 +11,7 @@ struct Ops {
     struct RayRegs {};
     static RayRegs setup(const RayPre&) { return {}; }
 
+    template <bool Robust>
     static unsigned node(const Bvh8Node& n, const RayRegs&, const RayPre& r, float t_max, float dist[8]) {
         const float* base = &n.lo_x[0];
         unsigned mask = 0;
@@ -18,13 +19,15 @@ struct Ops {
             float tn[3], tf[3];
             for (int k = 0; k < 3; ++k) {
                 const float* lo = base + 16 * k; // lo_k; hi_k follows 8 floats later
-                tn[k] = (lo[r.near_off[k] + i] - r.org[k]) * r.inv[k];
-                tf[k] = (lo[(8 - r.near_off[k]) + i] - r.org[k]) * r.inv[k];
+                tn[k] = (lo[r.near_off[k] + i] - r.org[k]) * (Robust ? r.inv[k] : r.inv_near[k]);
+                tf[k] = (lo[(8 - r.near_off[k]) + i] - r.org[k]) * (Robust ? r.inv[k] : r.inv_far[k]);
             }
             float e_near = max_f(max_f(tn[0], tn[1]), tn[2]);
             float e_far = min_f(min_f(tf[0], tf[1]), tf[2]);
-            e_near = min_f(e_near * kSlackDown, e_near * kSlackUp);
-            e_far = max_f(e_far * kSlackDown, e_far * kSlackUp);
+            if constexpr (Robust) {
+                e_near = min_f(e_near * kSlackDown, e_near * kSlackUp);
+                e_far = max_f(e_far * kSlackDown, e_far * kSlackUp);
+            }
             const float t_near = max_f(e_near, r.t_min);
             const float t_far = min_f(e_far, t_max);
             dist[i] = t_near;

@@ -4,7 +4,7 @@
 
 struct X86PacketOps {
     struct RayRegs {
-        __m256 ox, oy, oz, ix, iy, iz, tmin8, down, up;
+        __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz, tmin8; // n, f: inverse directions for entries, exits
         __m128 okx, oky, okz, sx, sy, sz, tmin4;
     };
 
@@ -13,12 +13,15 @@ struct X86PacketOps {
         g.ox = _mm256_set1_ps(r.org[0]);
         g.oy = _mm256_set1_ps(r.org[1]);
         g.oz = _mm256_set1_ps(r.org[2]);
-        g.ix = _mm256_set1_ps(r.inv[0]);
-        g.iy = _mm256_set1_ps(r.inv[1]);
-        g.iz = _mm256_set1_ps(r.inv[2]);
+        // Robust rays (t_min < 0) use the plain inverse both ways and widen afterwards.
+        const bool robust = r.t_min < 0;
+        g.nx = _mm256_set1_ps(robust ? r.inv[0] : r.inv_near[0]);
+        g.ny = _mm256_set1_ps(robust ? r.inv[1] : r.inv_near[1]);
+        g.nz = _mm256_set1_ps(robust ? r.inv[2] : r.inv_near[2]);
+        g.fx = _mm256_set1_ps(robust ? r.inv[0] : r.inv_far[0]);
+        g.fy = _mm256_set1_ps(robust ? r.inv[1] : r.inv_far[1]);
+        g.fz = _mm256_set1_ps(robust ? r.inv[2] : r.inv_far[2]);
         g.tmin8 = _mm256_set1_ps(r.t_min);
-        g.down = _mm256_set1_ps(kSlackDown);
-        g.up = _mm256_set1_ps(kSlackUp);
         g.okx = _mm_set1_ps(r.org[r.kx]);
         g.oky = _mm_set1_ps(r.org[r.ky]);
         g.okz = _mm_set1_ps(r.org[r.kz]);
@@ -27,6 +30,32 @@ struct X86PacketOps {
         g.sz = _mm_set1_ps(r.sz);
         g.tmin4 = _mm_set1_ps(r.t_min);
         return g;
+    }
+
+    /// The 8-box slab test shared by both x86 paths; `Mask` turns the comparison into a bitmask
+    /// (movemask on AVX2, a mask compare on AVX-512).
+    template <bool Robust, typename Mask>
+    static unsigned node_with(const Bvh8Node& n, const RayRegs& g, const RayPre& r, float t_max,
+                              float dist[8], Mask&& to_mask) {
+        const float* base = &n.lo_x[0];
+        const __m256 inx = g.nx, iny = g.ny, inz = g.nz, ifx = g.fx, ify = g.fy, ifz = g.fz;
+        const __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + r.near_off[0]), g.ox), inx);
+        const __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 8 - r.near_off[0]), g.ox), ifx);
+        const __m256 tny = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 16 + r.near_off[1]), g.oy), iny);
+        const __m256 tfy = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 24 - r.near_off[1]), g.oy), ify);
+        const __m256 tnz = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 32 + r.near_off[2]), g.oz), inz);
+        const __m256 tfz = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 40 - r.near_off[2]), g.oz), ifz);
+        __m256 e_near = _mm256_max_ps(_mm256_max_ps(tnx, tny), tnz);
+        __m256 e_far = _mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz);
+        if constexpr (Robust) {
+            const __m256 down = _mm256_set1_ps(kSlackDown), up = _mm256_set1_ps(kSlackUp);
+            e_near = _mm256_min_ps(_mm256_mul_ps(e_near, down), _mm256_mul_ps(e_near, up));
+            e_far = _mm256_max_ps(_mm256_mul_ps(e_far, down), _mm256_mul_ps(e_far, up));
+        }
+        const __m256 t_near = _mm256_max_ps(e_near, g.tmin8);
+        const __m256 t_far = _mm256_min_ps(e_far, _mm256_set1_ps(t_max));
+        _mm256_storeu_ps(dist, t_near);
+        return to_mask(t_near, t_far);
     }
 
     /// The watertight test on 4 lanes, operation for operation as in the scalar path.
