@@ -119,17 +119,55 @@ inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
     __builtin_prefetch(p + 128);
 }
 
-template <class Ops, bool AnyHit, bool Count, bool Robust>
-void trace_loop(const BvhView& bvh, const RayPre& pre, float out_tuv[3], std::uint32_t& out_prim,
-                WorkCounts* counts) {
-    const typename Ops::RayRegs regs = Ops::setup(pre);
-    float best_t = pre.t_max, best_u = 0, best_v = 0;
-    std::uint32_t best_prim = kInvalidPrim;
-
+/// One ray's walk through the tree, advanced one node or leaf per step(). (Interleaving two or
+/// four walks on one thread was measured: no faster for incoherent rays, 15% slower for primary
+/// rays, as the out-of-order core already overlaps one walk's misses.)
+template <class Ops>
+struct Walker {
+    RayPre pre;
+    typename Ops::RayRegs regs;
+    float best_t, best_u, best_v;
+    std::uint32_t best_prim;
+    std::uint32_t ref;
+    int sp;
     StackEntry stack[kStackSize];
-    int sp = 0;
-    std::uint32_t ref = bvh.root;
-    for (;;) {
+
+    /// False when the ray must miss (invalid, or an empty tree): then there is nothing to step.
+    bool start(const BvhView& bvh, const float ray[8]) {
+        best_t = __builtin_inff();
+        best_u = best_v = 0;
+        best_prim = kInvalidPrim;
+        if (bvh.root == kEmptyRef || !setup_ray(ray, pre))
+            return false;
+        regs = Ops::setup(pre);
+        best_t = pre.t_max;
+        ref = bvh.root;
+        sp = 0;
+        return true;
+    }
+
+    void finish(float out_tuv[3], std::uint32_t& out_prim) const {
+        out_tuv[0] = best_prim == kInvalidPrim ? __builtin_inff() : best_t;
+        out_tuv[1] = best_u;
+        out_tuv[2] = best_v;
+        out_prim = best_prim;
+    }
+
+    /// Pops the next entry that can still hold a closer hit; false when there is none.
+    bool pop() {
+        while (sp > 0) {
+            const StackEntry& e = stack[--sp];
+            if (e.dist <= best_t) {
+                ref = e.ref;
+                return true;
+            }
+        }
+        return false;
+    }
+
+    /// Processes `ref`; returns false when the walk is over.
+    template <bool AnyHit, bool Count, bool Robust>
+    bool step(const BvhView& bvh, WorkCounts* counts) {
         if (ref & kLeafBit) {
             const std::uint32_t first = ref & ((1u << 27) - 1);
             const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
@@ -148,101 +186,89 @@ void trace_loop(const BvhView& bvh, const RayPre& pre, float out_tuv[3], std::ui
                         best_u = u[l];
                         best_v = v[l];
                         best_prim = prim;
-                        if constexpr (AnyHit) {
-                            out_tuv[0] = best_t;
-                            out_tuv[1] = best_u;
-                            out_tuv[2] = best_v;
-                            out_prim = best_prim;
-                            return;
-                        }
+                        if constexpr (AnyHit)
+                            return false;
                     }
                 }
+            }
+            return pop();
+        }
+        const Bvh8Node& node = bvh.nodes[ref];
+        if constexpr (Count)
+            ++counts->nodes;
+        float dist[8];
+        unsigned m = Ops::template node<Robust>(node, regs, pre, best_t, dist);
+        if (!m)
+            return pop();
+        const int first = __builtin_ctz(m);
+        m &= m - 1;
+        if (!m) { // one child: descend without touching the stack
+            ref = node.child[first].bits;
+            return true;
+        }
+        if constexpr (AnyHit) {
+            stack[sp++] = {node.child[first].bits, dist[first]};
+            while (m) {
+                const int i = __builtin_ctz(m);
+                m &= m - 1;
+                stack[sp++] = {node.child[i].bits, dist[i]};
             }
         } else {
-            const Bvh8Node& node = bvh.nodes[ref];
-            if constexpr (Count)
-                ++counts->nodes;
-            float dist[8];
-            unsigned m = Ops::template node<Robust>(node, regs, pre, best_t, dist);
-            if (m) {
-                const int first = __builtin_ctz(m);
+            const int second = __builtin_ctz(m);
+            m &= m - 1;
+            if (!m) { // two children, the most common case: push the far one
+                const bool swap = dist[second] < dist[first];
+                const int near = swap ? second : first, far = swap ? first : second;
+                stack[sp++] = {node.child[far].bits, dist[far]};
+                prefetch_ref(bvh, node.child[far].bits);
+                ref = node.child[near].bits;
+                return true;
+            }
+            m |= 1u << second;
+            // Push the children far to near, so the nearest is popped first. Insertion sort of
+            // at most 8 entries, in place on the stack, by decreasing distance.
+            const int base = sp;
+            stack[sp++] = {node.child[first].bits, dist[first]};
+            while (m) {
+                const int i = __builtin_ctz(m);
                 m &= m - 1;
-                if (!m) { // one child: descend without touching the stack
-                    ref = node.child[first].bits;
-                    continue;
+                StackEntry e{node.child[i].bits, dist[i]};
+                int j = sp++;
+                while (j > base && stack[j - 1].dist < e.dist) {
+                    stack[j] = stack[j - 1];
+                    --j;
                 }
-                if constexpr (AnyHit) {
-                    stack[sp++] = {node.child[first].bits, dist[first]};
-                    while (m) {
-                        const int i = __builtin_ctz(m);
-                        m &= m - 1;
-                        stack[sp++] = {node.child[i].bits, dist[i]};
-                    }
-                } else {
-                    const int second = __builtin_ctz(m);
-                    m &= m - 1;
-                    if (!m) { // two children, the most common case: push the far one
-                        const bool swap = dist[second] < dist[first];
-                        const int near = swap ? second : first, far = swap ? first : second;
-                        stack[sp++] = {node.child[far].bits, dist[far]};
-                        prefetch_ref(bvh, node.child[far].bits);
-                        ref = node.child[near].bits;
-                        continue;
-                    }
-                    m |= 1u << second;
-                    // Push the children far to near, so the nearest is popped first. Insertion
-                    // sort of at most 8 entries, in place on the stack, by decreasing distance.
-                    const int base = sp;
-                    stack[sp++] = {node.child[first].bits, dist[first]};
-                    while (m) {
-                        const int i = __builtin_ctz(m);
-                        m &= m - 1;
-                        StackEntry e{node.child[i].bits, dist[i]};
-                        int j = sp++;
-                        while (j > base && stack[j - 1].dist < e.dist) {
-                            stack[j] = stack[j - 1];
-                            --j;
-                        }
-                        stack[j] = e;
-                    }
-                }
-                ref = stack[--sp].ref;
-                for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
-                    prefetch_ref(bvh, stack[k].ref);
-                continue;
+                stack[j] = e;
             }
         }
-        // Pop the next entry that can still hold a closer hit.
-        for (;;) {
-            if (sp == 0) {
-                out_tuv[0] = best_prim == kInvalidPrim ? __builtin_inff() : best_t;
-                out_tuv[1] = best_u;
-                out_tuv[2] = best_v;
-                out_prim = best_prim;
-                return;
-            }
-            const StackEntry& e = stack[--sp];
-            if (e.dist <= best_t) {
-                ref = e.ref;
-                break;
-            }
-        }
+        ref = stack[--sp].ref;
+        for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
+            prefetch_ref(bvh, stack[k].ref);
+        return true;
     }
-}
+};
 
 template <class Ops, bool AnyHit, bool Count = false>
 void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::uint32_t& out_prim,
                WorkCounts* counts = nullptr) {
-    out_tuv[0] = __builtin_inff();
-    out_tuv[1] = out_tuv[2] = 0.0f;
-    out_prim = kInvalidPrim;
-    RayPre pre;
-    if (bvh.root == kEmptyRef || !setup_ray(ray, pre))
-        return;
-    if (pre.t_min >= 0)
-        trace_loop<Ops, AnyHit, Count, false>(bvh, pre, out_tuv, out_prim, counts);
-    else
-        trace_loop<Ops, AnyHit, Count, true>(bvh, pre, out_tuv, out_prim, counts);
+    Walker<Ops> w;
+    if (w.start(bvh, ray)) {
+        if (w.pre.t_min >= 0) {
+            while (w.template step<AnyHit, Count, false>(bvh, counts)) {
+            }
+        } else {
+            while (w.template step<AnyHit, Count, true>(bvh, counts)) {
+            }
+        }
+    }
+    w.finish(out_tuv, out_prim);
+}
+
+inline void store_hit(Hit* out, const float tuv[3], std::uint32_t prim) {
+    unsigned char b[16];
+    __builtin_memcpy(b, tuv, 12);
+    __builtin_memcpy(b + 12, &prim, 4);
+    __builtin_memcpy(out, b, 16);
 }
 
 template <class Ops>
@@ -256,9 +282,6 @@ void trace_range(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t cou
             trace_one<Ops, true>(bvh, r, tuv, prim);
         else
             trace_one<Ops, false>(bvh, r, tuv, prim);
-        unsigned char out[16];
-        __builtin_memcpy(out, tuv, 12);
-        __builtin_memcpy(out + 12, &prim, 4);
-        __builtin_memcpy(&hits[i], out, 16);
+        store_hit(&hits[i], tuv, prim);
     }
 }
