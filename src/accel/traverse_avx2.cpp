@@ -22,7 +22,7 @@ struct Ops : X86PacketOps {
 } // namespace
 
 void traverse_avx2(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) noexcept {
-    trace_range<Ops>(bvh, rays, hits, count, q);
+    trace_range_packets<Ops>(bvh, rays, hits, count, q);
 }
 
 } // namespace tritrace::detail

@@ -117,3 +117,258 @@ struct X86PacketOps {
         return mask;
     }
 };
+
+// ---- 8-ray packets --------------------------------------------------------------------------
+// For coherent rays (same direction octant, same watertight permutation, t_min >= 0): one walk
+// for eight rays, each node's eight boxes tested against all eight rays, each triangle against
+// all eight. Every ray's box tests and triangle tests are the single-ray ones, operation for
+// operation, so closest hits are identical to the single-ray path (ties still go to the lower
+// id); any-hit queries find a hit exactly when the single-ray path does, though not always the
+// same one. (Testing each ray against the 8 boxes and transposing the 8x8 hit bits was tried:
+// 30% slower than this child-by-child loop.)
+
+struct Packet8 {
+    __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz, tmin;
+    __m256 okx, oky, okz, sx, sy, sz;
+    int near_off[3];
+    int kx, ky, kz;
+};
+
+/// False unless all eight rays are coherent in the sense above.
+inline bool make_packet8(const RayPre pre[8], Packet8& p) {
+    for (int l = 0; l < 8; ++l) {
+        const RayPre& r = pre[l];
+        if (!(r.t_min >= 0) || r.kx != pre[0].kx || r.ky != pre[0].ky || r.kz != pre[0].kz ||
+            r.near_off[0] != pre[0].near_off[0] || r.near_off[1] != pre[0].near_off[1] ||
+            r.near_off[2] != pre[0].near_off[2])
+            return false;
+    }
+    alignas(32) float v[16][8];
+    for (int l = 0; l < 8; ++l) {
+        const RayPre& r = pre[l];
+        const float vals[16] = {r.org[0], r.org[1], r.org[2], r.inv_near[0], r.inv_near[1], r.inv_near[2],
+                                r.inv_far[0], r.inv_far[1], r.inv_far[2], r.t_min, r.org[r.kx], r.org[r.ky],
+                                r.org[r.kz], r.sx, r.sy, r.sz};
+        for (int k = 0; k < 16; ++k)
+            v[k][l] = vals[k];
+    }
+    __m256* dst[16] = {&p.ox, &p.oy, &p.oz, &p.nx, &p.ny, &p.nz, &p.fx, &p.fy,
+                       &p.fz, &p.tmin, &p.okx, &p.oky, &p.okz, &p.sx, &p.sy, &p.sz};
+    for (int k = 0; k < 16; ++k)
+        *dst[k] = _mm256_load_ps(v[k]);
+    for (int k = 0; k < 3; ++k)
+        p.near_off[k] = pre[0].near_off[k];
+    p.kx = pre[0].kx;
+    p.ky = pre[0].ky;
+    p.kz = pre[0].kz;
+    return true;
+}
+
+/// Smallest lane of `v` where `active` is set (+inf when none).
+inline float masked_min8(__m256 v, __m256 active) {
+    __m256 m = _mm256_blendv_ps(_mm256_set1_ps(__builtin_inff()), v, active);
+    m = _mm256_min_ps(m, _mm256_permute2f128_ps(m, m, 1));
+    m = _mm256_min_ps(m, _mm256_shuffle_ps(m, m, _MM_SHUFFLE(1, 0, 3, 2)));
+    m = _mm256_min_ps(m, _mm256_shuffle_ps(m, m, _MM_SHUFFLE(2, 3, 0, 1)));
+    return _mm256_cvtss_f32(m);
+}
+
+struct PacketEntry {
+    std::uint32_t ref;
+    std::uint32_t mask;
+    float dist;
+};
+
+template <bool AnyHit>
+void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], float out_t[8], float out_u[8],
+                   float out_v[8], std::uint32_t out_prim[8]) {
+    alignas(32) float bt[8];
+    for (int l = 0; l < 8; ++l) {
+        bt[l] = t_max[l];
+        out_u[l] = out_v[l] = 0;
+        out_prim[l] = kInvalidPrim;
+    }
+    __m256 best = _mm256_load_ps(bt);
+    unsigned done = 0; // any-hit rays that are finished
+    PacketEntry stack[kStackSize];
+    int sp = 0;
+    std::uint32_t ref = bvh.root, mask = 0xFF;
+    for (;;) {
+        if (ref & kLeafBit) {
+            const std::uint32_t first = ref & ((1u << 27) - 1);
+            const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+            for (std::uint32_t k = 0; k < count && mask; ++k) {
+                const TriPacket4& pk = bvh.packets[first + k];
+                for (int tri = 0; tri < 4; ++tri) {
+                    const std::uint32_t prim = pk.prim[tri];
+                    if (prim == kInvalidPrim)
+                        continue;
+                    const __m256 a_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.kx][tri]), P.okx);
+                    const __m256 a_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.ky][tri]), P.oky);
+                    const __m256 a_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.kz][tri]), P.okz);
+                    const __m256 b_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.kx][tri]), P.okx);
+                    const __m256 b_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.ky][tri]), P.oky);
+                    const __m256 b_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.kz][tri]), P.okz);
+                    const __m256 c_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.kx][tri]), P.okx);
+                    const __m256 c_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.ky][tri]), P.oky);
+                    const __m256 c_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.kz][tri]), P.okz);
+                    const __m256 ax = _mm256_sub_ps(a_kx, _mm256_mul_ps(P.sx, a_kz));
+                    const __m256 ay = _mm256_sub_ps(a_ky, _mm256_mul_ps(P.sy, a_kz));
+                    const __m256 bx = _mm256_sub_ps(b_kx, _mm256_mul_ps(P.sx, b_kz));
+                    const __m256 by = _mm256_sub_ps(b_ky, _mm256_mul_ps(P.sy, b_kz));
+                    const __m256 cx = _mm256_sub_ps(c_kx, _mm256_mul_ps(P.sx, c_kz));
+                    const __m256 cy = _mm256_sub_ps(c_ky, _mm256_mul_ps(P.sy, c_kz));
+                    __m256 U = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
+                    __m256 V = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
+                    __m256 W = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
+                    const __m256 zero = _mm256_setzero_ps();
+                    const __m256 any_zero = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ),
+                                                                      _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
+                                                         _mm256_cmp_ps(W, zero, _CMP_EQ_OQ));
+                    if (const unsigned zm = static_cast<unsigned>(_mm256_movemask_ps(any_zero)) & mask) {
+                        alignas(32) float axs[8], ays[8], bxs[8], bys[8], cxs[8], cys[8], us[8], vs[8], ws[8];
+                        _mm256_store_ps(axs, ax); _mm256_store_ps(ays, ay); _mm256_store_ps(bxs, bx);
+                        _mm256_store_ps(bys, by); _mm256_store_ps(cxs, cx); _mm256_store_ps(cys, cy);
+                        _mm256_store_ps(us, U); _mm256_store_ps(vs, V); _mm256_store_ps(ws, W);
+                        for (int l = 0; l < 8; ++l)
+                            if (zm & (1u << l))
+                                edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l], vs[l], ws[l]);
+                        U = _mm256_load_ps(us);
+                        V = _mm256_load_ps(vs);
+                        W = _mm256_load_ps(ws);
+                    }
+                    const __m256 neg = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_LT_OQ), _mm256_cmp_ps(V, zero, _CMP_LT_OQ)),
+                                                    _mm256_cmp_ps(W, zero, _CMP_LT_OQ));
+                    const __m256 pos = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_GT_OQ), _mm256_cmp_ps(V, zero, _CMP_GT_OQ)),
+                                                    _mm256_cmp_ps(W, zero, _CMP_GT_OQ));
+                    const unsigned inside = ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(neg, pos))) & mask;
+                    if (!inside)
+                        continue;
+                    const __m256 det = _mm256_add_ps(_mm256_add_ps(U, V), W);
+                    const __m256 T = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(U, _mm256_mul_ps(P.sz, a_kz)),
+                                                                 _mm256_mul_ps(V, _mm256_mul_ps(P.sz, b_kz))),
+                                                   _mm256_mul_ps(W, _mm256_mul_ps(P.sz, c_kz)));
+                    const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), det);
+                    const __m256 tt = _mm256_mul_ps(T, inv);
+                    const __m256 ok = _mm256_and_ps(_mm256_cmp_ps(det, zero, _CMP_NEQ_UQ),
+                                                    _mm256_and_ps(_mm256_cmp_ps(tt, P.tmin, _CMP_GE_OQ),
+                                                                  _mm256_cmp_ps(tt, best, _CMP_LE_OQ)));
+                    unsigned hits = static_cast<unsigned>(_mm256_movemask_ps(ok)) & inside;
+                    if (!hits)
+                        continue;
+                    alignas(32) float ts[8], us[8], vs[8];
+                    _mm256_store_ps(ts, tt);
+                    _mm256_store_ps(us, _mm256_mul_ps(V, inv));
+                    _mm256_store_ps(vs, _mm256_mul_ps(W, inv));
+                    while (hits) {
+                        const int l = __builtin_ctz(hits);
+                        hits &= hits - 1;
+                        if (ts[l] < bt[l] || (ts[l] == bt[l] && prim < out_prim[l])) {
+                            bt[l] = ts[l];
+                            out_u[l] = us[l];
+                            out_v[l] = vs[l];
+                            out_prim[l] = prim;
+                            if constexpr (AnyHit)
+                                done |= 1u << l;
+                        }
+                    }
+                    best = _mm256_load_ps(bt);
+                    if constexpr (AnyHit) {
+                        mask &= ~done;
+                        if (done == 0xFF)
+                            goto finished;
+                        if (!mask)
+                            break;
+                    }
+                }
+            }
+        } else {
+            const Bvh8Node& node = bvh.nodes[ref];
+            PacketEntry kids[8];
+            int nk = 0;
+            for (int c = 0; c < 8; ++c) {
+                if (node.child[c].bits == kEmptyRef)
+                    continue;
+                const __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_x[P.near_off[0] + c]), P.ox), P.nx);
+                const __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_x[8 - P.near_off[0] + c]), P.ox), P.fx);
+                const __m256 tny = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_y[P.near_off[1] + c]), P.oy), P.ny);
+                const __m256 tfy = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_y[8 - P.near_off[1] + c]), P.oy), P.fy);
+                const __m256 tnz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_z[P.near_off[2] + c]), P.oz), P.nz);
+                const __m256 tfz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_z[8 - P.near_off[2] + c]), P.oz), P.fz);
+                const __m256 t_near = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(tnx, tny), tnz), P.tmin);
+                const __m256 t_far = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz), best);
+                const __m256 hit = _mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ);
+                const unsigned m = static_cast<unsigned>(_mm256_movemask_ps(hit)) & mask;
+                if (!m)
+                    continue;
+                PacketEntry e{node.child[c].bits, m, AnyHit ? 0.0f : masked_min8(t_near, hit)};
+                if constexpr (AnyHit) {
+                    kids[nk++] = e;
+                } else { // nearest last
+                    int j = nk++;
+                    while (j > 0 && kids[j - 1].dist < e.dist) {
+                        kids[j] = kids[j - 1];
+                        --j;
+                    }
+                    kids[j] = e;
+                }
+            }
+            if (nk > 0) {
+                for (int i = 0; i + 1 < nk; ++i)
+                    stack[sp++] = kids[i];
+                ref = kids[nk - 1].ref;
+                mask = kids[nk - 1].mask;
+                continue;
+            }
+        }
+        // Pop the next entry with a ray still interested.
+        for (;;) {
+            if (sp == 0)
+                goto finished;
+            const PacketEntry& e = stack[--sp];
+            mask = e.mask & ~done;
+            if (mask) {
+                ref = e.ref;
+                break;
+            }
+        }
+    }
+finished:
+    for (int l = 0; l < 8; ++l)
+        out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
+}
+
+/// A batch: groups of 8 consecutive coherent rays go through trace_packet8, the rest (and any
+/// remainder) through the single-ray walk.
+template <class Ops>
+void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) {
+    std::size_t i = 0;
+    if (bvh.root != kEmptyRef)
+        for (; i + 8 <= count; i += 8) {
+            RayPre pre[8];
+            bool valid = true;
+            for (int l = 0; l < 8 && valid; ++l) {
+                float r[8];
+                __builtin_memcpy(r, &rays[i + l], sizeof r);
+                valid = setup_ray(r, pre[l]);
+            }
+            Packet8 P;
+            if (!valid || !make_packet8(pre, P)) {
+                trace_range<Ops>(bvh, rays + i, hits + i, 8, q);
+                continue;
+            }
+            float t_max[8], t[8], u[8], v[8];
+            std::uint32_t prim[8];
+            for (int l = 0; l < 8; ++l)
+                t_max[l] = pre[l].t_max;
+            if (q == Query::AnyHit)
+                trace_packet8<true>(bvh, P, t_max, t, u, v, prim);
+            else
+                trace_packet8<false>(bvh, P, t_max, t, u, v, prim);
+            for (int l = 0; l < 8; ++l) {
+                const float tuv[3] = {t[l], u[l], v[l]};
+                store_hit(&hits[i + l], tuv, prim[l]);
+            }
+        }
+    trace_range<Ops>(bvh, rays + i, hits + i, count - i, q);
+}

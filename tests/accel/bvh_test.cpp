@@ -9,6 +9,7 @@
 #include <tritrace/geometry/kernels.h>
 #include <tritrace/core/file.h>
 #include <tritrace/core/parallel.h>
+#include <tritrace/render/ray_sets.h>
 #include <tritrace/scene/scene.h>
 
 #include <gtest/gtest.h>
@@ -375,6 +376,48 @@ TEST(Scene, BatchResultsDoNotDependOnThreadCount) {
         EXPECT_EQ(occ[i] != 0, one[i].found());
     std::vector<Hit> wrong(3);
     EXPECT_THROW(scene.intersect(rays, wrong), std::invalid_argument);
+}
+
+} // namespace
+} // namespace tritrace
+
+namespace tritrace {
+namespace {
+
+TEST(Bvh, BatchPacketsMatchSingleRaysOnCoherentRays) {
+    // Camera and shadow rays are coherent, so the batch API traces most of them as 8-ray
+    // packets; closest hits must equal the single-ray ones bit for bit, any-hit must agree.
+    TriangleMesh mesh = test::make_icosphere(4);
+    const TriangleMesh soup = test::make_random_triangles(3, 500);
+    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+    mesh.vertices.insert(mesh.vertices.end(), soup.vertices.begin(), soup.vertices.end());
+    for (const auto& t : soup.triangles)
+        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    const Scene scene(mesh);
+    Bvh bvh = Bvh::build(mesh);
+    const Camera cam(Camera::frame(mesh.bounds(), 96, 64));
+    std::vector<Ray> primary = make_primary_rays(cam);
+    const std::vector<Ray> shadow = make_secondary_rays(scene, primary, RaySetKind::Shadow);
+    for (std::size_t i = 0; i < primary.size(); i += 13) // finite segments break no packet
+        primary[i].t_max = 2.0f;
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        for (const std::vector<Ray>* set : {static_cast<const std::vector<Ray>*>(&primary), &shadow}) {
+            std::vector<Hit> closest(set->size()), any(set->size());
+            bvh.intersect(*set, closest, Query::Closest);
+            bvh.intersect(*set, any, Query::AnyHit);
+            for (std::size_t i = 0; i < set->size(); ++i) {
+                SCOPED_TRACE(std::string(to_string(p)) + " ray " + std::to_string(i));
+                expect_same_hit(closest[i], oracle.intersect((*set)[i]), i);
+                ASSERT_EQ(any[i].found(), closest[i].found());
+                if (any[i].found()) {
+                    EXPECT_GE(any[i].t, (*set)[i].t_min);
+                    EXPECT_LE(any[i].t, (*set)[i].t_max);
+                }
+            }
+        }
+    }
 }
 
 } // namespace
