@@ -54,7 +54,7 @@ void BM_Kernel(benchmark::State& state) {
     // edge; t must agree wherever both hit).
     std::size_t hits = 0;
     for (std::size_t i = 0; i < recs.size(); ++i) {
-        Crossing<float> c;
+        Crossing<float> c{};
         const bool hit = K<float>::intersect(recs[i], d.rays[i], K<float>::prepare(d.rays[i]), d.rays[i].t_max, c);
         const auto p = d.mesh.corners(i);
         const auto rd = WatertightKernel<double>::prepare(Vec3d(p[0]), Vec3d(p[1]), Vec3d(p[2]));
@@ -70,7 +70,7 @@ void BM_Kernel(benchmark::State& state) {
     for (auto _ : state) {
         std::size_t n = 0;
         for (std::size_t i = 0; i < recs.size(); ++i) {
-            Crossing<float> c;
+            Crossing<float> c{};
             n += K<float>::intersect(recs[i], d.rays[i], K<float>::prepare(d.rays[i]), d.rays[i].t_max, c);
         }
         benchmark::DoNotOptimize(n);

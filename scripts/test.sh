@@ -1,8 +1,21 @@
 #!/usr/bin/env bash
-# The whole test suite: installs what is missing, builds (Release), runs every ctest test.
+# The whole test suite: installs what is missing, then
+#   1. g++ Release (warnings are errors): every test, on the fastest SIMD path this CPU has;
+#   2. the same binaries forced onto the portable scalar path (TT_SIMD=scalar), as on a CPU
+#      without AVX;
+#   3. clang++ Debug with assertions, AddressSanitizer and UndefinedBehaviorSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
+jobs=$(nproc)
+
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTT_WERROR=ON
 cmake --build build
-ctest --test-dir build --output-on-failure -j2
+ctest --test-dir build --output-on-failure -j"$jobs"
+TT_SIMD=scalar ctest --test-dir build --output-on-failure -j"$jobs"
+
+CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DTT_WERROR=ON \
+  -DTT_SANITIZE=address,undefined -DTT_BUILD_BENCH=OFF
+cmake --build build-asan
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build-asan --output-on-failure -j"$jobs"

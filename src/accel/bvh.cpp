@@ -170,8 +170,8 @@ void Bvh::refit(const TriangleMesh& mesh) {
         Aabb b;
         for (int i = 0; i < 8; ++i)
             if (!n.child[i].empty()) {
-                b.extend(Vec3{n.lo_x[i], n.lo_y[i], n.lo_z[i]});
-                b.extend(Vec3{n.hi_x[i], n.hi_y[i], n.hi_z[i]});
+                b.extend(Vec3{n.lo(0, i), n.lo(1, i), n.lo(2, i)});
+                b.extend(Vec3{n.hi(0, i), n.hi(1, i), n.hi(2, i)});
             }
         return b;
     };
@@ -185,12 +185,12 @@ void Bvh::refit(const TriangleMesh& mesh) {
             if (b.empty()) { // every triangle under it became degenerate: a box no ray enters
                 b = Aabb{};
             }
-            n.lo_x[c] = b.lo.x;
-            n.lo_y[c] = b.lo.y;
-            n.lo_z[c] = b.lo.z;
-            n.hi_x[c] = b.hi.x;
-            n.hi_y[c] = b.hi.y;
-            n.hi_z[c] = b.hi.z;
+            n.lo(0, c) = b.lo.x;
+            n.lo(1, c) = b.lo.y;
+            n.lo(2, c) = b.lo.z;
+            n.hi(0, c) = b.hi.x;
+            n.hi(1, c) = b.hi.y;
+            n.hi(2, c) = b.hi.z;
         }
     }
     mesh_hash_ = mesh_hash(mesh);
@@ -208,7 +208,7 @@ BvhStats Bvh::stats() const {
         return s;
     // SAH cost: sum over nodes of P(hit | root hit) * cost, with P = area ratio.
     auto area = [](const Bvh8Node& n, int i) {
-        const float dx = n.hi_x[i] - n.lo_x[i], dy = n.hi_y[i] - n.lo_y[i], dz = n.hi_z[i] - n.lo_z[i];
+        const float dx = n.hi(0, i) - n.lo(0, i), dy = n.hi(1, i) - n.lo(1, i), dz = n.hi(2, i) - n.lo(2, i);
         return double(dx) * dy + double(dy) * dz + double(dz) * dx;
     };
     struct Item {
@@ -222,8 +222,8 @@ BvhStats Bvh::stats() const {
         Aabb b;
         for (int i = 0; i < 8; ++i)
             if (!r.child[i].empty()) {
-                b.extend(Vec3{r.lo_x[i], r.lo_y[i], r.lo_z[i]});
-                b.extend(Vec3{r.hi_x[i], r.hi_y[i], r.hi_z[i]});
+                b.extend(Vec3{r.lo(0, i), r.lo(1, i), r.lo(2, i)});
+                b.extend(Vec3{r.hi(0, i), r.hi(1, i), r.hi(2, i)});
             }
         root_area = b.half_area();
     }

@@ -113,18 +113,18 @@ private:
         out_->nodes.emplace_back();
         Bvh8Node node;
         for (int i = 0; i < 8; ++i) {
-            node.lo_x[i] = node.lo_y[i] = node.lo_z[i] = std::numeric_limits<float>::infinity();
-            node.hi_x[i] = node.hi_y[i] = node.hi_z[i] = -std::numeric_limits<float>::infinity();
+            node.lo(0, i) = node.lo(1, i) = node.lo(2, i) = std::numeric_limits<float>::infinity();
+            node.hi(0, i) = node.hi(1, i) = node.hi(2, i) = -std::numeric_limits<float>::infinity();
             node.child[i] = NodeRef{};
         }
         for (int i = 0; i < count; ++i) {
             const Bvh2Node& c = b_.nodes[kids[i]];
-            node.lo_x[i] = c.lo[0];
-            node.lo_y[i] = c.lo[1];
-            node.lo_z[i] = c.lo[2];
-            node.hi_x[i] = c.hi[0];
-            node.hi_y[i] = c.hi[1];
-            node.hi_z[i] = c.hi[2];
+            node.lo(0, i) = c.lo[0];
+            node.lo(1, i) = c.lo[1];
+            node.lo(2, i) = c.lo[2];
+            node.hi(0, i) = c.hi[0];
+            node.hi(1, i) = c.hi[1];
+            node.hi(2, i) = c.hi[2];
             node.child[i] = c.is_leaf() ? make_leaf(c) : make_inner(kids[i]);
         }
         out_->nodes[index] = node;

@@ -13,7 +13,7 @@ struct Ops {
 
     template <bool Robust>
     static unsigned node(const Bvh8Node& n, const RayRegs&, const RayPre& r, float t_max, float dist[8]) {
-        const float* base = &n.lo_x[0];
+        const float* base = n.bounds;
         unsigned mask = 0;
         for (int i = 0; i < 8; ++i) {
             float tn[3], tf[3];

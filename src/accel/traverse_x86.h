@@ -37,7 +37,7 @@ struct X86PacketOps {
     template <bool Robust, typename Mask>
     static unsigned node_with(const Bvh8Node& n, const RayRegs& g, const RayPre& r, float t_max,
                               float dist[8], Mask&& to_mask) {
-        const float* base = &n.lo_x[0];
+        const float* base = n.bounds;
         const __m256 inx = g.nx, iny = g.ny, inz = g.nz, ifx = g.fx, ify = g.fy, ifz = g.fz;
         const __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + r.near_off[0]), g.ox), inx);
         const __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 8 - r.near_off[0]), g.ox), ifx);
@@ -289,12 +289,12 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
             for (int c = 0; c < 8; ++c) {
                 if (node.child[c].bits == kEmptyRef)
                     continue;
-                const __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_x[P.near_off[0] + c]), P.ox), P.nx);
-                const __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_x[8 - P.near_off[0] + c]), P.ox), P.fx);
-                const __m256 tny = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_y[P.near_off[1] + c]), P.oy), P.ny);
-                const __m256 tfy = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_y[8 - P.near_off[1] + c]), P.oy), P.fy);
-                const __m256 tnz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_z[P.near_off[2] + c]), P.oz), P.nz);
-                const __m256 tfz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.lo_z[8 - P.near_off[2] + c]), P.oz), P.fz);
+                const __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[P.near_off[0] + c]), P.ox), P.nx);
+                const __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[8 - P.near_off[0] + c]), P.ox), P.fx);
+                const __m256 tny = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[16 + P.near_off[1] + c]), P.oy), P.ny);
+                const __m256 tfy = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[16 + 8 - P.near_off[1] + c]), P.oy), P.fy);
+                const __m256 tnz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[32 + P.near_off[2] + c]), P.oz), P.nz);
+                const __m256 tfz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[32 + 8 - P.near_off[2] + c]), P.oz), P.fz);
                 const __m256 t_near = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(tnx, tny), tnz), P.tmin);
                 const __m256 t_far = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz), best);
                 const __m256 hit = _mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ);

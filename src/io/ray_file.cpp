@@ -52,7 +52,8 @@ Expected<std::vector<Record>> parse_records(std::string_view bytes, const std::s
                                      " bytes) but the file holds " + std::to_string(payload) +
                                      " bytes after the header"};
     std::vector<Record> out(count);
-    std::memcpy(out.data(), bytes.data() + kHeaderBytes, payload);
+    if (payload > 0) // memcpy with a null pointer is undefined even for 0 bytes
+        std::memcpy(out.data(), bytes.data() + kHeaderBytes, payload);
     to_little_endian_words(out.data(), payload);
     return out;
 }
@@ -65,7 +66,8 @@ Expected<void> write_records(const std::string& path, std::span<const Record> re
     std::uint64_t n = records.size();
     for (int i = 0; i < 8; ++i)
         buf[8 + i] = static_cast<std::uint8_t>(n >> (8 * i));
-    std::memcpy(buf.data() + kHeaderBytes, records.data(), records.size_bytes());
+    if (!records.empty())
+        std::memcpy(buf.data() + kHeaderBytes, records.data(), records.size_bytes());
     to_little_endian_words(buf.data() + kHeaderBytes, records.size_bytes());
     return write_file_atomically(path, buf);
 }

@@ -175,7 +175,7 @@ TEST(Bvh, InvariantsHold) {
             for (int i = 0; i < 8; ++i) {
                 if (n.child[i].empty())
                     continue;
-                Aabb b{{n.lo_x[i], n.lo_y[i], n.lo_z[i]}, {n.hi_x[i], n.hi_y[i], n.hi_z[i]}};
+                Aabb b{{n.lo(0, i), n.lo(1, i), n.lo(2, i)}, {n.hi(0, i), n.hi(1, i), n.hi(2, i)}};
                 if (!root) {
                     EXPECT_GE(b.lo.x, it.box.lo.x);
                     EXPECT_LE(b.hi.y, it.box.hi.y);

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace tritrace {
 namespace {
@@ -32,7 +33,9 @@ struct CliRun {
 /// Runs `tritrace ARGS`, capturing stdout and stderr.
 CliRun run(const std::string& args) {
     std::filesystem::create_directories(kOut);
-    const std::string err_path = kOut + "/stderr.txt";
+    // ctest runs test cases as parallel processes: one stderr file per process and call.
+    static int calls = 0;
+    const std::string err_path = kOut + "/stderr." + std::to_string(getpid()) + "." + std::to_string(calls++) + ".txt";
     const std::string cmd = kCli + " " + args + " 2>" + err_path + " </dev/null";
     FILE* p = popen(cmd.c_str(), "r");
     CliRun r{-1, {}, {}};
@@ -42,8 +45,11 @@ CliRun run(const std::string& args) {
         r.out.append(buf.data(), n);
     const int status = pclose(p);
     r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream e(err_path);
-    r.err.assign(std::istreambuf_iterator<char>(e), {});
+    {
+        std::ifstream e(err_path);
+        r.err.assign(std::istreambuf_iterator<char>(e), {});
+    }
+    std::filesystem::remove(err_path);
     return r;
 }
 

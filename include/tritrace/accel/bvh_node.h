@@ -27,11 +27,18 @@ struct NodeRef {
     constexpr std::uint32_t packet_count() const { return ((bits >> 27) & 0xFu) + 1; }
 };
 
-/// Eight child boxes stored axis by axis so one SIMD load gets one bound of all children. An
-/// unused slot has lo = +inf and hi = -inf, which no ray can enter. 224 bytes.
+/// Eight child boxes stored axis by axis so one SIMD load gets one bound of all children:
+/// bounds[16 * axis + i] is child i's lower bound on that axis, bounds[16 * axis + 8 + i] its
+/// upper bound (one flat array, so traversal's "lower or upper by ray direction" offsets stay
+/// inside it). An unused slot has lo = +inf and hi = -inf, which no ray can enter. 224 bytes.
 struct alignas(32) Bvh8Node {
-    float lo_x[8], hi_x[8], lo_y[8], hi_y[8], lo_z[8], hi_z[8];
+    float bounds[48];
     NodeRef child[8];
+
+    float& lo(int axis, int i) { return bounds[16 * axis + i]; }
+    float& hi(int axis, int i) { return bounds[16 * axis + 8 + i]; }
+    float lo(int axis, int i) const { return bounds[16 * axis + i]; }
+    float hi(int axis, int i) const { return bounds[16 * axis + 8 + i]; }
 };
 static_assert(sizeof(Bvh8Node) == 224);
 

@@ -60,7 +60,7 @@ Hit traverse(const Bvh& bvh, const Ray& ray, TriangleTest&& test) noexcept {
             continue;
         }
         const Bvh8Node& n = bvh.nodes()[e.ref.node()];
-        const float* base = &n.lo_x[0];
+        const float* base = n.bounds;
         Entry hits[8];
         int count = 0;
         for (int i = 0; i < 8; ++i) {
