@@ -345,6 +345,22 @@ void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::si
     std::size_t i = 0;
     if (bvh.root != kEmptyRef)
         for (; i + 8 <= count; i += 8) {
+            // Cheap screen first (direction signs and dominant axis from the raw rays), so that
+            // incoherent batches pay almost nothing for the packet path.
+            auto key = [](const Ray& r) {
+                const float ax = abs_f(r.dir.x), ay = abs_f(r.dir.y), az = abs_f(r.dir.z);
+                const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+                return (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
+                       (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
+            };
+            const int k0 = key(rays[i]);
+            bool same = k0 < 64;
+            for (int l = 1; l < 8 && same; ++l)
+                same = key(rays[i + l]) == k0;
+            if (!same) {
+                trace_range<Ops>(bvh, rays + i, hits + i, 8, q);
+                continue;
+            }
             RayPre pre[8];
             bool valid = true;
             for (int l = 0; l < 8 && valid; ++l) {

@@ -1,0 +1,56 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+"""Turns the JSON written by bench/compare_embree into the Markdown tables of docs/benchmarks.md.
+
+Usage: bench/report.py RESULTS.json > RESULTS.md
+Ratios are tritrace / Embree: above 1 means tritrace is faster (for build time and memory,
+below 1 means tritrace is faster / smaller).
+"""
+import json
+import math
+import sys
+
+
+def geomean(xs):
+    xs = [x for x in xs if x > 0]
+    return math.exp(sum(math.log(x) for x in xs) / len(xs)) if xs else float("nan")
+
+
+def main(path):
+    runs = json.load(open(path))
+    sets = ["primary", "diffuse", "shadow"]
+    threads = sorted({int(k.split("_")[1]) for r in runs for s in sets for k in r[s] if k.startswith("threads_")})
+    out = []
+    for th in threads:
+        out.append(f"### {th} thread{'s' if th > 1 else ''}: Mrays/s (tritrace single-ray API / batch API vs Embree)\n")
+        out.append("| scene | triangles | set | tritrace single | Embree `rtc*1` | ratio | tritrace batch | Embree best | mode | ratio |")
+        out.append("|---|---:|---|---:|---:|---:|---:|---:|---|---:|")
+        single_ratios, batch_ratios = [], []
+        for r in runs:
+            for s in sets:
+                t = r[s][f"threads_{th}"]
+                rs = t["tritrace_single"] / t["embree_single"]
+                rb = t["tritrace_batch"] / t["embree_best"]
+                single_ratios.append(rs)
+                batch_ratios.append(rb)
+                out.append(f"| {r['scene']} | {r['triangles']:,} | {s} | {t['tritrace_single']:.2f} | "
+                           f"{t['embree_single']:.2f} | {rs:.2f} | {t['tritrace_batch']:.2f} | "
+                           f"{t['embree_best']:.2f} | {t['embree_best_mode']} | {rb:.2f} |")
+        out.append(f"\nGeometric mean of the ratios: single-ray **{geomean(single_ratios):.2f}**, "
+                   f"batch vs Embree's best mode **{geomean(batch_ratios):.2f}**; "
+                   f"single-ray sets at or above Embree: {sum(x >= 1 for x in single_ratios)} of {len(single_ratios)}.\n")
+    out.append("### Build time (largest thread count) and memory\n")
+    out.append("| scene | triangles | tritrace build ms | Embree build ms (MEDIUM) | ratio | tritrace bytes/tri | Embree bytes/tri | ratio |")
+    out.append("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for r in runs:
+        b, m = r["build_ms"], r["bytes_per_triangle"]
+        out.append(f"| {r['scene']} | {r['triangles']:,} | {b['tritrace']:.1f} | {b['embree']:.1f} | "
+                   f"{b['tritrace'] / b['embree']:.2f} | {m['tritrace']:.1f} | {m['embree']:.1f} | "
+                   f"{m['tritrace'] / m['embree']:.2f} |")
+    out.append("\nAgreement before timing (fraction of rays where hit/miss or t differ beyond 1e-3 relative):")
+    out.append(", ".join(f"{r['scene']} " + "/".join(f"{r[s]['disagreement']:.1e}" for s in sets) for r in runs) + ".")
+    print("\n".join(out))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
