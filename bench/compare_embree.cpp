@@ -71,11 +71,13 @@ struct EmbreeScene {
         scene = rtcNewScene(device);
         rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
         RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                              3 * sizeof(float), mesh.vertex_count()));
+        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                              RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                              mesh.vertex_count()));
         std::memcpy(v, mesh.vertices.data(), mesh.vertex_count() * sizeof(Vec3));
-        auto* idx = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(
-            geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(std::uint32_t), mesh.triangle_count()));
+        auto* idx = static_cast<std::uint32_t*>(
+            rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                    3 * sizeof(std::uint32_t), mesh.triangle_count()));
         std::memcpy(idx, mesh.triangles.data(), mesh.triangle_count() * 3 * sizeof(std::uint32_t));
         rtcCommitGeometry(geom);
         rtcAttachGeometry(scene, geom);
@@ -134,11 +136,13 @@ void embree_occluded1(RTCScene s, const std::vector<Ray>& rays, std::vector<floa
     });
 }
 
-void embree_intersect16(RTCScene s, const std::vector<Ray>& rays, std::vector<float>& t, bool coherent) {
+void embree_intersect16(RTCScene s, const std::vector<Ray>& rays, std::vector<float>& t,
+                        bool coherent) {
     parallel_for((rays.size() + 15) / 16, kGrain / 16, [&](std::size_t b, std::size_t e) {
         RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
-        ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+        ctx.flags =
+            coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
         alignas(64) RTCRayHit16 rh;
         alignas(64) int valid[16];
         for (std::size_t p = b; p < e; ++p) {
@@ -195,7 +199,8 @@ void tt_single(const Bvh& bvh, const std::vector<Ray>& rays, std::vector<Hit>& h
 /// tritrace's batch API over each chunk.
 void tt_batch(const Bvh& bvh, const std::vector<Ray>& rays, std::vector<Hit>& hits, Query q) {
     parallel_for(rays.size(), kGrain, [&](std::size_t b, std::size_t e) {
-        bvh.intersect(std::span<const Ray>(rays).subspan(b, e - b), std::span<Hit>(hits).subspan(b, e - b), q);
+        bvh.intersect(std::span<const Ray>(rays).subspan(b, e - b),
+                      std::span<Hit>(hits).subspan(b, e - b), q);
     });
 }
 
@@ -207,7 +212,8 @@ double disagreement(const std::vector<Hit>& tt, const std::vector<float>& em, bo
             bad += (tt[i].found() != (em[i] != 0.0f));
         } else if (tt[i].found() != std::isfinite(em[i])) {
             ++bad;
-        } else if (tt[i].found() && std::fabs(tt[i].t - em[i]) > 1e-3f * std::max(1.0f, std::fabs(em[i]))) {
+        } else if (tt[i].found() &&
+                   std::fabs(tt[i].t - em[i]) > 1e-3f * std::max(1.0f, std::fabs(em[i]))) {
             ++bad;
         }
     }
@@ -239,9 +245,10 @@ int main(int argc, char** argv) {
             opt.build.traversal_cost = std::stof(next());
         else if (a == "--quality") {
             const std::string q = next();
-            opt.build.quality = q == "fast" ? BuildQuality::Fast : q == "high" ? BuildQuality::High : BuildQuality::Medium;
-        }
-        else if (a == "--threads") {
+            opt.build.quality = q == "fast"   ? BuildQuality::Fast
+                                : q == "high" ? BuildQuality::High
+                                              : BuildQuality::Medium;
+        } else if (a == "--threads") {
             opt.threads.clear();
             std::string s = next();
             for (std::size_t p = 0; p < s.size();) {
@@ -250,8 +257,10 @@ int main(int argc, char** argv) {
                 p = c == std::string::npos ? s.size() : c + 1;
             }
         } else if (a == "-h" || a == "--help") {
-            fmt::print("usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
-                       "                      [--leaf N] [--traversal-cost C] [--quality fast|medium|high] SCENE...\n");
+            fmt::print(
+                "usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
+                "                      [--leaf N] [--traversal-cost C] [--quality "
+                "fast|medium|high] SCENE...\n");
             return 0;
         } else
             opt.scenes.push_back(a);
@@ -288,8 +297,9 @@ int main(int argc, char** argv) {
             em_build.push_back(em->build_ms);
         }
         rec["build_ms"] = {{"tritrace", median(tt_build)}, {"embree", median(em_build)}};
-        rec["bytes_per_triangle"] = {{"tritrace", double(bvh->memory_bytes()) / double(mesh->triangle_count())},
-                                     {"embree", double(em->bytes) / double(mesh->triangle_count())}};
+        rec["bytes_per_triangle"] = {
+            {"tritrace", double(bvh->memory_bytes()) / double(mesh->triangle_count())},
+            {"embree", double(em->bytes) / double(mesh->triangle_count())}};
         rec["simd_path"] = std::string(to_string(bvh->simd_path()));
 
         // Ray sets from the same camera and light.
@@ -318,36 +328,53 @@ int main(int argc, char** argv) {
             const double dis = disagreement(hits, et, set.occlusion);
             nlohmann::json sj{{"rays", rays.size()}, {"disagreement", dis}};
             if (dis > 1e-3) {
-                fmt::print(stderr, "  {}: tritrace and Embree disagree on {:.4f}% of rays: FAIL\n", set.name, 100 * dis);
+                fmt::print(stderr, "  {}: tritrace and Embree disagree on {:.4f}% of rays: FAIL\n",
+                           set.name, 100 * dis);
                 failed = true;
             }
             for (unsigned th : opt.threads) {
-                auto mrays = [&](double ms) { return ms > 0 ? double(rays.size()) / (ms * 1e3) : 0.0; };
+                auto mrays = [&](double ms) {
+                    return ms > 0 ? double(rays.size()) / (ms * 1e3) : 0.0;
+                };
                 nlohmann::json tj;
                 with_thread_limit(th, [&] {
-                    tj["tritrace_single"] = mrays(time_median_ms(opt.repeat, [&] { tt_single(*bvh, rays, hits, q); }));
-                    tj["tritrace_batch"] = mrays(time_median_ms(opt.repeat, [&] { tt_batch(*bvh, rays, hits, q); }));
+                    tj["tritrace_single"] =
+                        mrays(time_median_ms(opt.repeat, [&] { tt_single(*bvh, rays, hits, q); }));
+                    tj["tritrace_batch"] =
+                        mrays(time_median_ms(opt.repeat, [&] { tt_batch(*bvh, rays, hits, q); }));
                     if (set.occlusion) {
-                        tj["embree_single"] = mrays(time_median_ms(opt.repeat, [&] { embree_occluded1(em->scene, rays, et); }));
-                        tj["embree_best"] = mrays(time_median_ms(opt.repeat, [&] { embree_occluded1m(em->scene, rays, et); }));
+                        tj["embree_single"] = mrays(time_median_ms(
+                            opt.repeat, [&] { embree_occluded1(em->scene, rays, et); }));
+                        tj["embree_best"] = mrays(time_median_ms(
+                            opt.repeat, [&] { embree_occluded1m(em->scene, rays, et); }));
                         tj["embree_best_mode"] = "rtcOccluded1M";
                     } else {
-                        tj["embree_single"] = mrays(time_median_ms(opt.repeat, [&] { embree_intersect1(em->scene, rays, et); }));
+                        tj["embree_single"] = mrays(time_median_ms(
+                            opt.repeat, [&] { embree_intersect1(em->scene, rays, et); }));
                         const bool coherent = std::string(set.name) == "primary";
-                        tj["embree_best"] = mrays(time_median_ms(opt.repeat, [&] { embree_intersect16(em->scene, rays, et, coherent); }));
-                        tj["embree_best_mode"] = coherent ? "rtcIntersect16 coherent" : "rtcIntersect16";
+                        tj["embree_best"] = mrays(time_median_ms(opt.repeat, [&] {
+                            embree_intersect16(em->scene, rays, et, coherent);
+                        }));
+                        tj["embree_best_mode"] =
+                            coherent ? "rtcIntersect16 coherent" : "rtcIntersect16";
                     }
                 });
-                fmt::print(stderr, "  {:8s} {}T: tritrace {:7.2f} single {:7.2f} batch | embree {:7.2f} single {:7.2f} best\n",
-                           set.name, th, tj["tritrace_single"].get<double>(), tj["tritrace_batch"].get<double>(),
-                           tj["embree_single"].get<double>(), tj["embree_best"].get<double>());
+                fmt::print(stderr,
+                           "  {:8s} {}T: tritrace {:7.2f} single {:7.2f} batch | embree {:7.2f} "
+                           "single {:7.2f} best\n",
+                           set.name, th, tj["tritrace_single"].get<double>(),
+                           tj["tritrace_batch"].get<double>(), tj["embree_single"].get<double>(),
+                           tj["embree_best"].get<double>());
                 sj["threads_" + std::to_string(th)] = tj;
             }
             rec[set.name] = sj;
         }
-        fmt::print(stderr, "  build ms: tritrace {:.1f} embree {:.1f}; bytes/tri: tritrace {:.1f} embree {:.1f}\n",
-                   rec["build_ms"]["tritrace"].get<double>(), rec["build_ms"]["embree"].get<double>(),
-                   rec["bytes_per_triangle"]["tritrace"].get<double>(), rec["bytes_per_triangle"]["embree"].get<double>());
+        fmt::print(
+            stderr,
+            "  build ms: tritrace {:.1f} embree {:.1f}; bytes/tri: tritrace {:.1f} embree {:.1f}\n",
+            rec["build_ms"]["tritrace"].get<double>(), rec["build_ms"]["embree"].get<double>(),
+            rec["bytes_per_triangle"]["tritrace"].get<double>(),
+            rec["bytes_per_triangle"]["embree"].get<double>());
         all.push_back(rec);
     }
     const std::string text = all.dump(2);

@@ -55,12 +55,14 @@ void BM_Kernel(benchmark::State& state) {
     std::size_t hits = 0;
     for (std::size_t i = 0; i < recs.size(); ++i) {
         Crossing<float> c{};
-        const bool hit = K<float>::intersect(recs[i], d.rays[i], K<float>::prepare(d.rays[i]), d.rays[i].t_max, c);
+        const bool hit = K<float>::intersect(recs[i], d.rays[i], K<float>::prepare(d.rays[i]),
+                                             d.rays[i].t_max, c);
         const auto p = d.mesh.corners(i);
         const auto rd = WatertightKernel<double>::prepare(Vec3d(p[0]), Vec3d(p[1]), Vec3d(p[2]));
         const Rayd ray{Vec3d(d.rays[i].org), 0.0, Vec3d(d.rays[i].dir)};
         Crossing<double> want;
-        const bool want_hit = WatertightKernel<double>::intersect(rd, ray, WatertightKernel<double>::prepare(ray), ray.t_max, want);
+        const bool want_hit = WatertightKernel<double>::intersect(
+            rd, ray, WatertightKernel<double>::prepare(ray), ray.t_max, want);
         if (hit && want_hit && std::fabs(c.t - want.t) > 1e-4 * std::max(1.0, want.t)) {
             state.SkipWithError("kernel disagrees with the double-precision oracle");
             return;
@@ -71,7 +73,8 @@ void BM_Kernel(benchmark::State& state) {
         std::size_t n = 0;
         for (std::size_t i = 0; i < recs.size(); ++i) {
             Crossing<float> c{};
-            n += K<float>::intersect(recs[i], d.rays[i], K<float>::prepare(d.rays[i]), d.rays[i].t_max, c);
+            n += K<float>::intersect(recs[i], d.rays[i], K<float>::prepare(d.rays[i]),
+                                     d.rays[i].t_max, c);
         }
         benchmark::DoNotOptimize(n);
     }
@@ -128,7 +131,9 @@ void BM_Traverse(benchmark::State& state) {
         benchmark::DoNotOptimize(hits.data());
     }
     state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * rays.size()));
-    state.SetLabel(std::string(to_string(path)) + (set == 0 ? " primary" : set == 1 ? " diffuse" : " shadow"));
+    state.SetLabel(std::string(to_string(path)) + (set == 0   ? " primary"
+                                                   : set == 1 ? " diffuse"
+                                                              : " shadow"));
 }
 BENCHMARK(BM_Traverse)->ArgsProduct({{0, 1, 2}, {0, 1, 2}})->Unit(benchmark::kMillisecond);
 

@@ -1,11 +1,10 @@
 // SPDX-License-Identifier: MIT
 // Bvh: build (SAH + collapse), run-time choice of the traversal code, refit and statistics.
-#include <tritrace/accel/bvh.h>
-
 #include "collapse.h"
 #include "sah_builder.h"
 #include "traverse.h"
 
+#include <tritrace/accel/bvh.h>
 #include <tritrace/core/timer.h>
 
 #include <tbb/parallel_for.h>
@@ -23,8 +22,10 @@ bool cpu_has(SimdPath p) noexcept {
 #if defined(TT_HAVE_X86_SIMD)
     __builtin_cpu_init();
     switch (p) {
-    case SimdPath::Scalar: return true;
-    case SimdPath::Avx2: return __builtin_cpu_supports("avx2");
+    case SimdPath::Scalar:
+        return true;
+    case SimdPath::Avx2:
+        return __builtin_cpu_supports("avx2");
     case SimdPath::Avx512:
         return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("avx512f") &&
                __builtin_cpu_supports("avx512vl");
@@ -48,7 +49,9 @@ detail::TraverseFn traverse_fn(SimdPath p) noexcept {
 
 } // namespace
 
-bool simd_path_supported(SimdPath path) noexcept { return cpu_has(path); }
+bool simd_path_supported(SimdPath path) noexcept {
+    return cpu_has(path);
+}
 
 SimdPath default_simd_path() noexcept {
     static const SimdPath chosen = [] {
@@ -87,11 +90,14 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
             const auto c = mesh.corners(i);
             const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
             // pad_ marks the ones to leave out: no ray can hit a degenerate triangle.
-            refs[i] = {{lo.x, lo.y, lo.z}, static_cast<std::uint32_t>(i), {hi.x, hi.y, hi.z},
+            refs[i] = {{lo.x, lo.y, lo.z},
+                       static_cast<std::uint32_t>(i),
+                       {hi.x, hi.y, hi.z},
                        is_degenerate(c[0], c[1], c[2]) ? 1u : 0u};
         }
     });
-    refs.erase(std::remove_if(refs.begin(), refs.end(), [](const detail::PrimRef& r) { return r.pad_ != 0; }),
+    refs.erase(std::remove_if(refs.begin(), refs.end(),
+                              [](const detail::PrimRef& r) { return r.pad_ != 0; }),
                refs.end());
 
     const double prep_ms = timer.elapsed_ms();
@@ -135,24 +141,26 @@ void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) con
 
 void Bvh::refit(const TriangleMesh& mesh) {
     if (mesh.triangle_count() != triangle_count_)
-        throw std::invalid_argument("Bvh::refit: the mesh has " + std::to_string(mesh.triangle_count()) +
-                                    " triangles, the BVH was built over " + std::to_string(triangle_count_));
+        throw std::invalid_argument(
+            "Bvh::refit: the mesh has " + std::to_string(mesh.triangle_count()) +
+            " triangles, the BVH was built over " + std::to_string(triangle_count_));
     mesh.validate();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, packets_.size(), 1024), [&](const auto& r) {
-        for (std::size_t i = r.begin(); i < r.end(); ++i)
-            for (int lane = 0; lane < 4; ++lane)
-                if (packets_[i].prim[lane] != kInvalidPrim) {
-                    const std::uint32_t prim = packets_[i].prim[lane];
-                    const auto c = mesh.corners(prim);
-                    // A triangle that became degenerate keeps its lane but can no longer hit.
-                    if (is_degenerate(c[0], c[1], c[2])) {
-                        detail::clear_packet_lane(packets_[i], lane);
-                        packets_[i].prim[lane] = prim; // keep the id for later refits
-                        continue;
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, packets_.size(), 1024), [&](const auto& r) {
+            for (std::size_t i = r.begin(); i < r.end(); ++i)
+                for (int lane = 0; lane < 4; ++lane)
+                    if (packets_[i].prim[lane] != kInvalidPrim) {
+                        const std::uint32_t prim = packets_[i].prim[lane];
+                        const auto c = mesh.corners(prim);
+                        // A triangle that became degenerate keeps its lane but can no longer hit.
+                        if (is_degenerate(c[0], c[1], c[2])) {
+                            detail::clear_packet_lane(packets_[i], lane);
+                            packets_[i].prim[lane] = prim; // keep the id for later refits
+                            continue;
+                        }
+                        detail::set_packet_lane(packets_[i], lane, prim, mesh);
                     }
-                    detail::set_packet_lane(packets_[i], lane, prim, mesh);
-                }
-    });
+        });
     auto leaf_box = [&](NodeRef ref) {
         Aabb b;
         for (std::uint32_t k = 0; k < ref.packet_count(); ++k) {
@@ -181,7 +189,8 @@ void Bvh::refit(const TriangleMesh& mesh) {
         for (int c = 0; c < 8; ++c) {
             if (n.child[c].empty())
                 continue;
-            Aabb b = n.child[c].is_leaf() ? leaf_box(n.child[c]) : node_box(nodes_[n.child[c].node()]);
+            Aabb b =
+                n.child[c].is_leaf() ? leaf_box(n.child[c]) : node_box(nodes_[n.child[c].node()]);
             if (b.empty()) { // every triangle under it became degenerate: a box no ray enters
                 b = Aabb{};
             }
@@ -208,7 +217,8 @@ BvhStats Bvh::stats() const {
         return s;
     // SAH cost: sum over nodes of P(hit | root hit) * cost, with P = area ratio.
     auto area = [](const Bvh8Node& n, int i) {
-        const float dx = n.hi(0, i) - n.lo(0, i), dy = n.hi(1, i) - n.lo(1, i), dz = n.hi(2, i) - n.lo(2, i);
+        const float dx = n.hi(0, i) - n.lo(0, i), dy = n.hi(1, i) - n.lo(1, i),
+                    dz = n.hi(2, i) - n.lo(2, i);
         return double(dx) * dy + double(dy) * dz + double(dz) * dx;
     };
     struct Item {
@@ -242,7 +252,8 @@ BvhStats Bvh::stats() const {
         const Bvh8Node& n = nodes_[it.ref.node()];
         for (int i = 0; i < 8; ++i)
             if (!n.child[i].empty())
-                stack.push_back({n.child[i], area(n, i), it.depth + (n.child[i].is_leaf() ? 0 : 1)});
+                stack.push_back(
+                    {n.child[i], area(n, i), it.depth + (n.child[i].is_leaf() ? 0 : 1)});
     }
     return s;
 }

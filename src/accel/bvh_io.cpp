@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Bvh::save and Bvh::load: a versioned binary image of the nodes and packets.
 #include <tritrace/accel/bvh.h>
-
 #include <tritrace/core/file.h>
 
 #include <algorithm>
@@ -15,7 +14,7 @@ namespace {
 constexpr char kMagic[8] = {'T', 'T', 'B', 'V', 'H', '8', 'W', '4'};
 constexpr std::uint32_t kVersion = 1;
 constexpr std::uint32_t kLittle = 0x01020304u; // stored natively: reads back the same only on a
-                                              // machine of the same byte order
+                                               // machine of the same byte order
 
 struct FileHeader {
     char magic[8];
@@ -70,12 +69,15 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
     if (std::memcmp(h.magic, kMagic, 8) != 0)
         return Error{path, 0, 0, "not a tritrace BVH file (bad magic)"};
     if (h.version != kVersion)
-        return Error{path, 0, 0, "BVH file version " + std::to_string(h.version) + ", expected " +
-                                     std::to_string(kVersion) + ": rebuild it"};
-    if (h.byte_order != kLittle || h.node_bytes != sizeof(Bvh8Node) || h.packet_bytes != sizeof(TriPacket4))
+        return Error{path, 0, 0,
+                     "BVH file version " + std::to_string(h.version) + ", expected " +
+                         std::to_string(kVersion) + ": rebuild it"};
+    if (h.byte_order != kLittle || h.node_bytes != sizeof(Bvh8Node) ||
+        h.packet_bytes != sizeof(TriPacket4))
         return Error{path, 0, 0, "BVH file was written by a machine with another layout"};
     const std::uint64_t payload = b.size() - sizeof h;
-    if (h.node_count > payload / sizeof(Bvh8Node) || h.packet_count > payload / sizeof(TriPacket4) ||
+    if (h.node_count > payload / sizeof(Bvh8Node) ||
+        h.packet_count > payload / sizeof(TriPacket4) ||
         h.node_count * sizeof(Bvh8Node) + h.packet_count * sizeof(TriPacket4) != payload)
         return Error{path, 0, 0, "BVH file size does not match its header"};
     if (h.triangle_count != mesh.triangle_count() || h.mesh_hash != mesh_hash(mesh))
@@ -106,7 +108,8 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
     for (std::size_t i = 0; i < out.nodes_.size(); ++i)
         for (const NodeRef& c : out.nodes_[i].child)
             if (!valid_ref(c, i))
-                return Error{path, 0, 0, "BVH file has a bad child reference in node " + std::to_string(i)};
+                return Error{path, 0, 0,
+                             "BVH file has a bad child reference in node " + std::to_string(i)};
     // The traversal stack holds 7 entries per level; the builder keeps trees far shallower.
     std::vector<std::uint16_t> depth(out.nodes_.size(), 0);
     for (std::size_t i = 0; i < out.nodes_.size(); ++i)

@@ -54,10 +54,11 @@ public:
         out.packets.resize(packets);
         out.root = b_.nodes[0].is_leaf() ? make_leaf(b_.nodes[0]) : make_inner(0);
         // Packing the triangles is the costly part (random reads of the mesh): in parallel.
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 256), [&](const auto& r) {
-            for (std::size_t l = r.begin(); l < r.end(); ++l)
-                fill_leaf(leaves_[l]);
-        });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 256),
+                          [&](const auto& r) {
+                              for (std::size_t l = r.begin(); l < r.end(); ++l)
+                                  fill_leaf(leaves_[l]);
+                          });
         return out;
     }
 
@@ -141,7 +142,8 @@ private:
 
 } // namespace
 
-WideBvh collapse_to_bvh8(const Bvh2& bvh2, const LargeVector<PrimRef>& refs, const TriangleMesh& mesh) {
+WideBvh collapse_to_bvh8(const Bvh2& bvh2, const LargeVector<PrimRef>& refs,
+                         const TriangleMesh& mesh) {
     return Collapser(bvh2, refs, mesh).run();
 }
 

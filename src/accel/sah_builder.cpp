@@ -48,8 +48,12 @@ struct alignas(16) Box4 {
         }
 #endif
     }
-    void extend(const PrimRef& r) { extend(r.lo, r.hi); } // lane 3 (id, pad) is ignored
-    void extend(const Box4& b) { extend(b.lo, b.hi); }
+    void extend(const PrimRef& r) {
+        extend(r.lo, r.hi);
+    } // lane 3 (id, pad) is ignored
+    void extend(const Box4& b) {
+        extend(b.lo, b.hi);
+    }
     /// The centroid (doubled, as PrimRef::centroid2) as a degenerate box.
     void extend_centroid(const PrimRef& r) {
         float c[4] = {r.lo[0] + r.hi[0], r.lo[1] + r.hi[1], r.lo[2] + r.hi[2], 0};
@@ -105,7 +109,9 @@ struct Binner {
 
     int count() const { return last + 1; }
 
-    Binner(const Box4& cbox, int bins) : last_f(static_cast<float>(bins - 1)), last(bins - 1) {
+    Binner(const Box4& cbox, int bins)
+        : last_f(static_cast<float>(bins - 1))
+        , last(bins - 1) {
         for (int a = 0; a < 3; ++a) {
             const float ext = cbox.hi[a] - cbox.lo[a];
             origin[a] = cbox.lo[a];
@@ -113,7 +119,9 @@ struct Binner {
         }
         origin[3] = scale[3] = 0;
     }
-    float position(const PrimRef& r, int a) const { return (r.centroid2(a) - origin[a]) * scale[a]; }
+    float position(const PrimRef& r, int a) const {
+        return (r.centroid2(a) - origin[a]) * scale[a];
+    }
     int bin(const PrimRef& r, int a) const {
         const float f = position(r, a);
         return static_cast<int>(f > 0 ? (f < last_f ? f : last_f) : 0.0f);
@@ -131,7 +139,9 @@ struct Binner {
 #endif
     }
     /// bin(r, a) <= k, without the conversion: for k < last the two are the same test.
-    bool left_of(const PrimRef& r, int a, float k_plus_1) const { return position(r, a) < k_plus_1; }
+    bool left_of(const PrimRef& r, int a, float k_plus_1) const {
+        return position(r, a) < k_plus_1;
+    }
 };
 
 class Builder {
@@ -139,7 +149,9 @@ public:
     Builder(LargeVector<PrimRef>& refs, const BvhBuildConfig& cfg)
         : refs_(refs)
         , cfg_(cfg)
-        , bins_(cfg.quality == BuildQuality::Fast ? 8 : cfg.quality == BuildQuality::High ? 64 : 16)
+        , bins_(cfg.quality == BuildQuality::Fast   ? 8
+                : cfg.quality == BuildQuality::High ? 64
+                                                    : 16)
         , max_leaf_(std::clamp<std::size_t>(cfg.max_leaf_size, 1, 16)) {}
 
     Bvh2 run() {
@@ -174,7 +186,9 @@ private:
         if (e - b >= kParallelBinning)
             acc = tbb::parallel_reduce(
                 tbb::blocked_range<std::size_t>(b, e, kParallelBinning / 4), Acc{},
-                [&](const tbb::blocked_range<std::size_t>& r, Acc a) { return one(r.begin(), r.end(), a); },
+                [&](const tbb::blocked_range<std::size_t>& r, Acc a) {
+                    return one(r.begin(), r.end(), a);
+                },
                 [](Acc x, const Acc& y) {
                     x.box.extend(y.box);
                     x.cbox.extend(y.cbox);
@@ -199,7 +213,8 @@ private:
     /// (as Embree's "block size"): this fills the SIMD lanes and keeps leaves few.
     static float packets(std::size_t n) { return static_cast<float>((n + 3) / 4); }
 
-    void build(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, const Box4& cbox, int depth) {
+    void build(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, const Box4& cbox,
+               int depth) {
         if (cancelled_.load(std::memory_order_relaxed))
             return;
         const std::size_t n = e - b;
@@ -208,7 +223,8 @@ private:
             return;
         }
         // Small nodes get fewer bins: the sweep's fixed cost would otherwise dominate them.
-        const int bins = static_cast<int>(std::clamp<std::size_t>(n / 2, 4, static_cast<std::size_t>(bins_)));
+        const int bins =
+            static_cast<int>(std::clamp<std::size_t>(n / 2, 4, static_cast<std::size_t>(bins_)));
         const Binner binner(cbox, bins);
         const Split split = depth < kSahDepth ? find_split(b, e, binner) : Split{};
         const float area = box.half_area();
@@ -217,7 +233,8 @@ private:
             make_leaf(node, b, e, box);
             return;
         }
-        Box4 lbox = Box4::empty(), lcbox = Box4::empty(), rbox = Box4::empty(), rcbox = Box4::empty();
+        Box4 lbox = Box4::empty(), lcbox = Box4::empty(), rbox = Box4::empty(),
+             rcbox = Box4::empty();
         std::size_t mid = split.axis < 0 ? b : partition(b, e, split, binner, lcbox, rcbox);
         if (mid == b || mid == e) {
             // All centroids in one place (coincident triangles) or past the depth cap: halve.
@@ -314,7 +331,9 @@ private:
 #if defined(__SSE2__)
         __m128 llo = _mm_load_ps(lcbox.lo), lhi = _mm_load_ps(lcbox.hi);
         __m128 rlo = _mm_load_ps(rcbox.lo), rhi = _mm_load_ps(rcbox.hi);
-        auto centroid = [](const PrimRef& r) { return _mm_add_ps(_mm_loadu_ps(r.lo), _mm_loadu_ps(r.hi)); };
+        auto centroid = [](const PrimRef& r) {
+            return _mm_add_ps(_mm_loadu_ps(r.lo), _mm_loadu_ps(r.hi));
+        };
         for (;;) {
             while (i < j && binner.left_of(refs[i], axis, k1)) {
                 const __m128 c = centroid(refs[i++]);

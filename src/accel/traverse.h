@@ -28,6 +28,7 @@ void traverse_avx512(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexc
 
 /// The scalar walk, also counting the nodes and packets it tests for each ray (counts[2*i] and
 /// counts[2*i+1]). The order of work is the same on every path, so the counts are too.
-void traverse_scalar_counted(const BvhView&, const Ray*, Hit*, std::uint32_t* counts, std::size_t, Query) noexcept;
+void traverse_scalar_counted(const BvhView&, const Ray*, Hit*, std::uint32_t* counts, std::size_t,
+                             Query) noexcept;
 
 } // namespace tritrace::detail

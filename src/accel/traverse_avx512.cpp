@@ -13,15 +13,18 @@ namespace {
 
 struct Ops : X86PacketOps {
     template <bool Robust>
-    static unsigned node(const Bvh8Node& n, const RayRegs& g, const RayPre& r, float t_max, float dist[8]) {
-        return node_with<Robust>(n, g, r, t_max, dist,
-                                 [](__m256 a, __m256 b) { return static_cast<unsigned>(_mm256_cmp_ps_mask(a, b, _CMP_LE_OQ)); });
+    static unsigned node(const Bvh8Node& n, const RayRegs& g, const RayPre& r, float t_max,
+                         float dist[8]) {
+        return node_with<Robust>(n, g, r, t_max, dist, [](__m256 a, __m256 b) {
+            return static_cast<unsigned>(_mm256_cmp_ps_mask(a, b, _CMP_LE_OQ));
+        });
     }
 };
 
 } // namespace
 
-void traverse_avx512(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) noexcept {
+void traverse_avx512(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
+                     Query q) noexcept {
     trace_range_packets<Ops>(bvh, rays, hits, count, q);
 }
 

@@ -9,7 +9,8 @@
 // Ops must provide:
 //   struct RayRegs; static RayRegs setup(const RayPre&);
 //   template <bool Robust>
-//   static unsigned node(const Bvh8Node&, const RayRegs&, const RayPre&, float t_max, float dist[8]);
+//   static unsigned node(const Bvh8Node&, const RayRegs&, const RayPre&, float t_max, float
+//   dist[8]);
 //       bit i set when child i's box overlaps [t_min, t_max] (conservatively); dist[i] its entry
 //   static unsigned packet(const TriPacket4&, const RayRegs&, const RayPre&, float t_max,
 //                          float t[4], float u[4], float v[4]);
@@ -21,7 +22,7 @@ struct RayPre {
     float dir[3];
     float inv[3]; ///< 1/dir with |dir| clamped to >= 1e-30 (sign kept), so never inf or NaN
     float inv_near[3], inv_far[3]; ///< inv * kSlackDown, inv * kSlackUp (see below)
-    int near_off[3]; ///< per axis: 0 when the ray enters the slab at lo, 8 when at hi
+    int near_off[3];               ///< per axis: 0 when the ray enters the slab at lo, 8 when at hi
     int kx, ky, kz;
     float sx, sy, sz;
     float t_min, t_max;
@@ -41,17 +42,29 @@ constexpr float kSlackDown = 1.0f - 1.0f / (1 << 20);
 constexpr float kSlackUp = 1.0f + 1.0f / (1 << 20);
 
 /// The semantics of SSE/AVX min and max (the second operand when either is NaN).
-inline float min_f(float a, float b) { return a < b ? a : b; }
-inline float max_f(float a, float b) { return a > b ? a : b; }
+inline float min_f(float a, float b) {
+    return a < b ? a : b;
+}
+inline float max_f(float a, float b) {
+    return a > b ? a : b;
+}
 
-inline float abs_f(float x) { return x < 0 ? -x : x; }
-inline bool finite_f(float x) { return x - x == 0.0f; }
+inline float abs_f(float x) {
+    return x < 0 ? -x : x;
+}
+inline bool finite_f(float x) {
+    return x - x == 0.0f;
+}
 
 /// False for rays that must miss (see is_valid()).
 inline bool setup_ray(const float r[8], RayPre& p) {
-    p.org[0] = r[0]; p.org[1] = r[1]; p.org[2] = r[2];
+    p.org[0] = r[0];
+    p.org[1] = r[1];
+    p.org[2] = r[2];
     p.t_min = r[3];
-    p.dir[0] = r[4]; p.dir[1] = r[5]; p.dir[2] = r[6];
+    p.dir[0] = r[4];
+    p.dir[1] = r[5];
+    p.dir[2] = r[6];
     p.t_max = r[7];
     for (int k = 0; k < 3; ++k)
         if (!finite_f(p.org[k]) || !finite_f(p.dir[k]))
@@ -112,8 +125,9 @@ struct WorkCounts {
 /// Starts loading what `ref` points to (a node or a leaf's first packet): the box test of the
 /// current node or the sort overlaps with the miss.
 inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
-    const char* p = (ref & kLeafBit) ? reinterpret_cast<const char*>(bvh.packets + (ref & ((1u << 27) - 1)))
-                                     : reinterpret_cast<const char*>(bvh.nodes + ref);
+    const char* p = (ref & kLeafBit)
+                        ? reinterpret_cast<const char*>(bvh.packets + (ref & ((1u << 27) - 1)))
+                        : reinterpret_cast<const char*>(bvh.nodes + ref);
     __builtin_prefetch(p);
     __builtin_prefetch(p + 64);
     __builtin_prefetch(p + 128);

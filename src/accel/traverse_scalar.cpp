@@ -12,7 +12,8 @@ struct Ops {
     static RayRegs setup(const RayPre&) { return {}; }
 
     template <bool Robust>
-    static unsigned node(const Bvh8Node& n, const RayRegs&, const RayPre& r, float t_max, float dist[8]) {
+    static unsigned node(const Bvh8Node& n, const RayRegs&, const RayPre& r, float t_max,
+                         float dist[8]) {
         const float* base = n.bounds;
         unsigned mask = 0;
         for (int i = 0; i < 8; ++i) {
@@ -20,7 +21,8 @@ struct Ops {
             for (int k = 0; k < 3; ++k) {
                 const float* lo = base + 16 * k; // lo_k; hi_k follows 8 floats later
                 tn[k] = (lo[r.near_off[k] + i] - r.org[k]) * (Robust ? r.inv[k] : r.inv_near[k]);
-                tf[k] = (lo[(8 - r.near_off[k]) + i] - r.org[k]) * (Robust ? r.inv[k] : r.inv_far[k]);
+                tf[k] =
+                    (lo[(8 - r.near_off[k]) + i] - r.org[k]) * (Robust ? r.inv[k] : r.inv_far[k]);
             }
             float e_near = max_f(max_f(tn[0], tn[1]), tn[2]);
             float e_far = min_f(min_f(tf[0], tf[1]), tf[2]);
@@ -53,7 +55,7 @@ struct Ops {
             float U = cx * by - cy * bx, V = ax * cy - ay * cx, W = bx * ay - by * ax;
             if (U == 0 || V == 0 || W == 0)
                 edge_functions_double(ax, ay, bx, by, cx, cy, U, V, W);
-            const bool neg = U < 0 || V < 0 || W < 0, pos = U > 0 || V > 0 || W > 0;
+            const bool neg = U < 0 || V < 0 || W<0, pos = U> 0 || V > 0 || W > 0;
             const float det = U + V + W;
             const float T = U * (r.sz * a_kz) + V * (r.sz * b_kz) + W * (r.sz * c_kz);
             const float inv = 1.0f / det;
@@ -69,7 +71,8 @@ struct Ops {
 
 } // namespace
 
-void traverse_scalar(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) noexcept {
+void traverse_scalar(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
+                     Query q) noexcept {
     trace_range<Ops>(bvh, rays, hits, count, q);
 }
 

@@ -4,7 +4,8 @@
 
 struct X86PacketOps {
     struct RayRegs {
-        __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz, tmin8; // n, f: inverse directions for entries, exits
+        __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz,
+            tmin8; // n, f: inverse directions for entries, exits
         __m128 okx, oky, okz, sx, sy, sz, tmin4;
     };
 
@@ -39,12 +40,18 @@ struct X86PacketOps {
                               float dist[8], Mask&& to_mask) {
         const float* base = n.bounds;
         const __m256 inx = g.nx, iny = g.ny, inz = g.nz, ifx = g.fx, ify = g.fy, ifz = g.fz;
-        const __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + r.near_off[0]), g.ox), inx);
-        const __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 8 - r.near_off[0]), g.ox), ifx);
-        const __m256 tny = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 16 + r.near_off[1]), g.oy), iny);
-        const __m256 tfy = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 24 - r.near_off[1]), g.oy), ify);
-        const __m256 tnz = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 32 + r.near_off[2]), g.oz), inz);
-        const __m256 tfz = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 40 - r.near_off[2]), g.oz), ifz);
+        const __m256 tnx =
+            _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + r.near_off[0]), g.ox), inx);
+        const __m256 tfx =
+            _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 8 - r.near_off[0]), g.ox), ifx);
+        const __m256 tny =
+            _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 16 + r.near_off[1]), g.oy), iny);
+        const __m256 tfy =
+            _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 24 - r.near_off[1]), g.oy), ify);
+        const __m256 tnz =
+            _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 32 + r.near_off[2]), g.oz), inz);
+        const __m256 tfz =
+            _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base + 40 - r.near_off[2]), g.oz), ifz);
         __m256 e_near = _mm256_max_ps(_mm256_max_ps(tnx, tny), tnz);
         __m256 e_far = _mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz);
         if constexpr (Robust) {
@@ -85,18 +92,27 @@ struct X86PacketOps {
         if (const int zm = _mm_movemask_ps(any_zero)) {
             // Rare: an edge function is exactly 0 in float. Redo those lanes in double.
             alignas(16) float axs[4], ays[4], bxs[4], bys[4], cxs[4], cys[4], us[4], vs[4], ws[4];
-            _mm_store_ps(axs, ax); _mm_store_ps(ays, ay); _mm_store_ps(bxs, bx);
-            _mm_store_ps(bys, by); _mm_store_ps(cxs, cx); _mm_store_ps(cys, cy);
-            _mm_store_ps(us, U); _mm_store_ps(vs, V); _mm_store_ps(ws, W);
+            _mm_store_ps(axs, ax);
+            _mm_store_ps(ays, ay);
+            _mm_store_ps(bxs, bx);
+            _mm_store_ps(bys, by);
+            _mm_store_ps(cxs, cx);
+            _mm_store_ps(cys, cy);
+            _mm_store_ps(us, U);
+            _mm_store_ps(vs, V);
+            _mm_store_ps(ws, W);
             for (int l = 0; l < 4; ++l)
                 if (zm & (1 << l))
-                    edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l], vs[l], ws[l]);
+                    edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l],
+                                          vs[l], ws[l]);
             U = _mm_load_ps(us);
             V = _mm_load_ps(vs);
             W = _mm_load_ps(ws);
         }
-        const __m128 neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(U, zero), _mm_cmplt_ps(V, zero)), _mm_cmplt_ps(W, zero));
-        const __m128 pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(U, zero), _mm_cmpgt_ps(V, zero)), _mm_cmpgt_ps(W, zero));
+        const __m128 neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(U, zero), _mm_cmplt_ps(V, zero)),
+                                     _mm_cmplt_ps(W, zero));
+        const __m128 pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(U, zero), _mm_cmpgt_ps(V, zero)),
+                                     _mm_cmpgt_ps(W, zero));
         // Most packets fail here: skip the division when no lane is inside all three edges.
         if (_mm_movemask_ps(_mm_and_ps(neg, pos)) == 0xF)
             return 0;
@@ -107,7 +123,8 @@ struct X86PacketOps {
         const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), det);
         const __m128 tt = _mm_mul_ps(T, inv);
         __m128 ok = _mm_andnot_ps(_mm_and_ps(neg, pos), _mm_cmpneq_ps(det, zero));
-        ok = _mm_and_ps(ok, _mm_and_ps(_mm_cmpge_ps(tt, g.tmin4), _mm_cmple_ps(tt, _mm_set1_ps(t_max))));
+        ok = _mm_and_ps(
+            ok, _mm_and_ps(_mm_cmpge_ps(tt, g.tmin4), _mm_cmple_ps(tt, _mm_set1_ps(t_max))));
         const unsigned mask = static_cast<unsigned>(_mm_movemask_ps(ok));
         if (mask) {
             _mm_storeu_ps(t, tt);
@@ -146,13 +163,14 @@ inline bool make_packet8(const RayPre pre[8], Packet8& p) {
     alignas(32) float v[16][8];
     for (int l = 0; l < 8; ++l) {
         const RayPre& r = pre[l];
-        const float vals[16] = {r.org[0], r.org[1], r.org[2], r.inv_near[0], r.inv_near[1], r.inv_near[2],
-                                r.inv_far[0], r.inv_far[1], r.inv_far[2], r.t_min, r.org[r.kx], r.org[r.ky],
-                                r.org[r.kz], r.sx, r.sy, r.sz};
+        const float vals[16] = {r.org[0],      r.org[1],      r.org[2],     r.inv_near[0],
+                                r.inv_near[1], r.inv_near[2], r.inv_far[0], r.inv_far[1],
+                                r.inv_far[2],  r.t_min,       r.org[r.kx],  r.org[r.ky],
+                                r.org[r.kz],   r.sx,          r.sy,         r.sz};
         for (int k = 0; k < 16; ++k)
             v[k][l] = vals[k];
     }
-    __m256* dst[16] = {&p.ox, &p.oy, &p.oz, &p.nx, &p.ny, &p.nz, &p.fx, &p.fy,
+    __m256* dst[16] = {&p.ox, &p.oy,   &p.oz,  &p.nx,  &p.ny,  &p.nz, &p.fx, &p.fy,
                        &p.fz, &p.tmin, &p.okx, &p.oky, &p.okz, &p.sx, &p.sy, &p.sz};
     for (int k = 0; k < 16; ++k)
         *dst[k] = _mm256_load_ps(v[k]);
@@ -180,8 +198,8 @@ struct PacketEntry {
 };
 
 template <bool AnyHit>
-void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], float out_t[8], float out_u[8],
-                   float out_v[8], std::uint32_t out_prim[8]) {
+void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], float out_t[8],
+                   float out_u[8], float out_v[8], std::uint32_t out_prim[8]) {
     alignas(32) float bt[8];
     for (int l = 0; l < 8; ++l) {
         bt[l] = t_max[l];
@@ -222,37 +240,54 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
                     __m256 V = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
                     __m256 W = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
                     const __m256 zero = _mm256_setzero_ps();
-                    const __m256 any_zero = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ),
-                                                                      _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
-                                                         _mm256_cmp_ps(W, zero, _CMP_EQ_OQ));
-                    if (const unsigned zm = static_cast<unsigned>(_mm256_movemask_ps(any_zero)) & mask) {
-                        alignas(32) float axs[8], ays[8], bxs[8], bys[8], cxs[8], cys[8], us[8], vs[8], ws[8];
-                        _mm256_store_ps(axs, ax); _mm256_store_ps(ays, ay); _mm256_store_ps(bxs, bx);
-                        _mm256_store_ps(bys, by); _mm256_store_ps(cxs, cx); _mm256_store_ps(cys, cy);
-                        _mm256_store_ps(us, U); _mm256_store_ps(vs, V); _mm256_store_ps(ws, W);
+                    const __m256 any_zero =
+                        _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ),
+                                                  _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
+                                     _mm256_cmp_ps(W, zero, _CMP_EQ_OQ));
+                    if (const unsigned zm =
+                            static_cast<unsigned>(_mm256_movemask_ps(any_zero)) & mask) {
+                        alignas(32) float axs[8], ays[8], bxs[8], bys[8], cxs[8], cys[8], us[8],
+                            vs[8], ws[8];
+                        _mm256_store_ps(axs, ax);
+                        _mm256_store_ps(ays, ay);
+                        _mm256_store_ps(bxs, bx);
+                        _mm256_store_ps(bys, by);
+                        _mm256_store_ps(cxs, cx);
+                        _mm256_store_ps(cys, cy);
+                        _mm256_store_ps(us, U);
+                        _mm256_store_ps(vs, V);
+                        _mm256_store_ps(ws, W);
                         for (int l = 0; l < 8; ++l)
                             if (zm & (1u << l))
-                                edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l], vs[l], ws[l]);
+                                edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l],
+                                                      cys[l], us[l], vs[l], ws[l]);
                         U = _mm256_load_ps(us);
                         V = _mm256_load_ps(vs);
                         W = _mm256_load_ps(ws);
                     }
-                    const __m256 neg = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_LT_OQ), _mm256_cmp_ps(V, zero, _CMP_LT_OQ)),
-                                                    _mm256_cmp_ps(W, zero, _CMP_LT_OQ));
-                    const __m256 pos = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_GT_OQ), _mm256_cmp_ps(V, zero, _CMP_GT_OQ)),
-                                                    _mm256_cmp_ps(W, zero, _CMP_GT_OQ));
-                    const unsigned inside = ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(neg, pos))) & mask;
+                    const __m256 neg =
+                        _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_LT_OQ),
+                                                  _mm256_cmp_ps(V, zero, _CMP_LT_OQ)),
+                                     _mm256_cmp_ps(W, zero, _CMP_LT_OQ));
+                    const __m256 pos =
+                        _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_GT_OQ),
+                                                  _mm256_cmp_ps(V, zero, _CMP_GT_OQ)),
+                                     _mm256_cmp_ps(W, zero, _CMP_GT_OQ));
+                    const unsigned inside =
+                        ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(neg, pos))) & mask;
                     if (!inside)
                         continue;
                     const __m256 det = _mm256_add_ps(_mm256_add_ps(U, V), W);
-                    const __m256 T = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(U, _mm256_mul_ps(P.sz, a_kz)),
-                                                                 _mm256_mul_ps(V, _mm256_mul_ps(P.sz, b_kz))),
-                                                   _mm256_mul_ps(W, _mm256_mul_ps(P.sz, c_kz)));
+                    const __m256 T =
+                        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(U, _mm256_mul_ps(P.sz, a_kz)),
+                                                    _mm256_mul_ps(V, _mm256_mul_ps(P.sz, b_kz))),
+                                      _mm256_mul_ps(W, _mm256_mul_ps(P.sz, c_kz)));
                     const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), det);
                     const __m256 tt = _mm256_mul_ps(T, inv);
-                    const __m256 ok = _mm256_and_ps(_mm256_cmp_ps(det, zero, _CMP_NEQ_UQ),
-                                                    _mm256_and_ps(_mm256_cmp_ps(tt, P.tmin, _CMP_GE_OQ),
-                                                                  _mm256_cmp_ps(tt, best, _CMP_LE_OQ)));
+                    const __m256 ok =
+                        _mm256_and_ps(_mm256_cmp_ps(det, zero, _CMP_NEQ_UQ),
+                                      _mm256_and_ps(_mm256_cmp_ps(tt, P.tmin, _CMP_GE_OQ),
+                                                    _mm256_cmp_ps(tt, best, _CMP_LE_OQ)));
                     unsigned hits = static_cast<unsigned>(_mm256_movemask_ps(ok)) & inside;
                     if (!hits)
                         continue;
@@ -289,14 +324,24 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
             for (int c = 0; c < 8; ++c) {
                 if (node.child[c].bits == kEmptyRef)
                     continue;
-                const __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[P.near_off[0] + c]), P.ox), P.nx);
-                const __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[8 - P.near_off[0] + c]), P.ox), P.fx);
-                const __m256 tny = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[16 + P.near_off[1] + c]), P.oy), P.ny);
-                const __m256 tfy = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[16 + 8 - P.near_off[1] + c]), P.oy), P.fy);
-                const __m256 tnz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[32 + P.near_off[2] + c]), P.oz), P.nz);
-                const __m256 tfz = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(node.bounds[32 + 8 - P.near_off[2] + c]), P.oz), P.fz);
-                const __m256 t_near = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(tnx, tny), tnz), P.tmin);
-                const __m256 t_far = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz), best);
+                const __m256 tnx = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(node.bounds[P.near_off[0] + c]), P.ox), P.nx);
+                const __m256 tfx = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(node.bounds[8 - P.near_off[0] + c]), P.ox), P.fx);
+                const __m256 tny = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(node.bounds[16 + P.near_off[1] + c]), P.oy), P.ny);
+                const __m256 tfy = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(node.bounds[16 + 8 - P.near_off[1] + c]), P.oy),
+                    P.fy);
+                const __m256 tnz = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(node.bounds[32 + P.near_off[2] + c]), P.oz), P.nz);
+                const __m256 tfz = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(node.bounds[32 + 8 - P.near_off[2] + c]), P.oz),
+                    P.fz);
+                const __m256 t_near =
+                    _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(tnx, tny), tnz), P.tmin);
+                const __m256 t_far =
+                    _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz), best);
                 const __m256 hit = _mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ);
                 const unsigned m = static_cast<unsigned>(_mm256_movemask_ps(hit)) & mask;
                 if (!m)
@@ -341,7 +386,8 @@ finished:
 /// A batch: groups of 8 consecutive coherent rays go through trace_packet8, the rest (and any
 /// remainder) through the single-ray walk.
 template <class Ops>
-void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) {
+void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
+                         Query q) {
     std::size_t i = 0;
     if (bvh.root != kEmptyRef)
         for (; i + 8 <= count; i += 8) {

@@ -30,8 +30,8 @@ int run_info(const InfoArgs& a) {
     } else {
         fmt::print("file:        {}\ntriangles:   {}\nvertices:    {}\ndegenerate:  {}\n"
                    "bounds min:  {} {} {}\nbounds max:  {} {} {}\nload time:   {:.1f} ms\n",
-                   a.scene, mesh->triangle_count(), mesh->vertex_count(), degenerate, b.lo.x, b.lo.y,
-                   b.lo.z, b.hi.x, b.hi.y, b.hi.z, load_ms);
+                   a.scene, mesh->triangle_count(), mesh->vertex_count(), degenerate, b.lo.x,
+                   b.lo.y, b.lo.z, b.hi.x, b.hi.y, b.hi.z, load_ms);
     }
     return 0;
 }

@@ -23,8 +23,8 @@ int main(int argc, char** argv) {
     add_trace_options(*trace_cmd, trace);
 
     RaysArgs rays;
-    CLI::App* rays_cmd =
-        app.add_subcommand("rays", "Write a benchmark ray set (primary, diffuse or shadow) for a scene");
+    CLI::App* rays_cmd = app.add_subcommand(
+        "rays", "Write a benchmark ray set (primary, diffuse or shadow) for a scene");
     add_rays_options(*rays_cmd, rays);
 
     InfoArgs info;

@@ -44,7 +44,8 @@ void add_vec3_option(CLI::App& app, const std::string& name, std::optional<Vec3>
            [&target, name](const std::string& s) {
                Vec3 v;
                if (!parse_vec3(s, v))
-                   throw CLI::ValidationError(name, "expected x,y,z with three finite numbers, got '" + s + "'");
+                   throw CLI::ValidationError(
+                       name, "expected x,y,z with three finite numbers, got '" + s + "'");
                target = v;
            },
            help)
@@ -68,8 +69,12 @@ void add_accel_options(CLI::App& app, AccelArgs& a) {
 void add_render_options(CLI::App& app, RenderArgs& a) {
     app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
     app.add_option("-o,--output", a.output, "Output image (.png, .ppm or .pfm)")->required();
-    app.add_option("--width", a.width, "Image width in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
-    app.add_option("--height", a.height, "Image height in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
+    app.add_option("--width", a.width, "Image width in pixels")
+        ->check(CLI::Range(1, 65536))
+        ->capture_default_str();
+    app.add_option("--height", a.height, "Image height in pixels")
+        ->check(CLI::Range(1, 65536))
+        ->capture_default_str();
     add_vec3_option(app, "--eye", a.eye, "Camera position (default: framed from the scene bounds)");
     add_vec3_option(app, "--target", a.target, "Point the camera looks at (default: scene centre)");
     add_vec3_option(app, "--up", a.up, "Up direction (default: 0,1,0)");
@@ -99,18 +104,24 @@ void add_info_options(CLI::App& app, InfoArgs& a) {
 void add_rays_options(CLI::App& app, RaysArgs& a) {
     app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
     app.add_option("-o,--output", a.output, "Ray file to write (.rays)")->required();
-    app.add_option("--kind", a.kind,
-                   "primary: one ray per pixel; diffuse: a cosine-weighted bounce from each primary "
-                   "hit; shadow: from each primary hit to a point light")
+    app.add_option(
+           "--kind", a.kind,
+           "primary: one ray per pixel; diffuse: a cosine-weighted bounce from each primary "
+           "hit; shadow: from each primary hit to a point light")
         ->check(CLI::IsMember({"primary", "diffuse", "shadow"}))
         ->capture_default_str();
-    app.add_option("--width", a.width, "Camera width in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
-    app.add_option("--height", a.height, "Camera height in pixels")->check(CLI::Range(1, 65536))->capture_default_str();
+    app.add_option("--width", a.width, "Camera width in pixels")
+        ->check(CLI::Range(1, 65536))
+        ->capture_default_str();
+    app.add_option("--height", a.height, "Camera height in pixels")
+        ->check(CLI::Range(1, 65536))
+        ->capture_default_str();
     app.add_option("--seed", a.seed, "Seed for diffuse directions")->capture_default_str();
     add_vec3_option(app, "--eye", a.eye, "Camera position (default: framed from the scene bounds)");
     add_vec3_option(app, "--target", a.target, "Point the camera looks at (default: scene centre)");
     add_vec3_option(app, "--up", a.up, "Up direction (default: 0,1,0)");
-    add_vec3_option(app, "--light", a.light, "Point light for shadow rays (default: above the scene)");
+    add_vec3_option(app, "--light", a.light,
+                    "Point light for shadow rays (default: above the scene)");
     app.add_option("--fov", a.fov, "Vertical field of view in degrees")
         ->check(CLI::Range(0.01f, 179.9f))
         ->capture_default_str();

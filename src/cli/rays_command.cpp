@@ -34,7 +34,8 @@ int run_rays(const RaysArgs& a) {
     const RaySetKind kind = parse_ray_set_kind(a.kind).value_or(RaySetKind::Primary);
     std::vector<Ray> rays = make_primary_rays(*camera);
     if (kind != RaySetKind::Primary)
-        with_thread_limit(a.accel.threads, [&] { rays = make_secondary_rays(scene, rays, kind, a.seed, a.light); });
+        with_thread_limit(a.accel.threads,
+                          [&] { rays = make_secondary_rays(scene, rays, kind, a.seed, a.light); });
     if (auto w = write_rays(a.output, rays); !w)
         return report(w.error());
     const nlohmann::json line = {{"rays", rays.size()}, {"kind", a.kind}, {"output", a.output}};

@@ -9,16 +9,18 @@
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include <atomic>
 #include <csignal>
-#include <unistd.h>
 
 namespace tritrace::cli {
 
 namespace {
 std::atomic<bool> g_interrupted{false};
-extern "C" void on_sigint(int) { g_interrupted = true; }
+extern "C" void on_sigint(int) {
+    g_interrupted = true;
+}
 } // namespace
 
 int run_render(const RenderArgs& a) {
@@ -52,7 +54,8 @@ int run_render(const RenderArgs& a) {
     Image image;
     Timer timer;
     bool complete = false;
-    with_thread_limit(a.accel.threads, [&] { complete = render_headlight(scene, *camera, image, opt); });
+    with_thread_limit(a.accel.threads,
+                      [&] { complete = render_headlight(scene, *camera, image, opt); });
     const double render_ms = timer.elapsed_ms();
     std::signal(SIGINT, previous);
     if (show_progress)
@@ -64,11 +67,16 @@ int run_render(const RenderArgs& a) {
     if (auto w = write_image(a.output, image); !w)
         return report(w.error());
     const double rays = double(a.width) * a.height;
-    const nlohmann::json report_line = {
-        {"triangles", scene.mesh().triangle_count()}, {"width", a.width}, {"height", a.height},
-        {"load_ms", loaded->load_ms}, {"build_ms", scene.build_ms()}, {"render_ms", render_ms},
-        {"mrays_per_s", rays / (render_ms * 1e3)}, {"accel", a.accel.accel},
-        {"kernel", a.accel.kernel}, {"output", a.output}};
+    const nlohmann::json report_line = {{"triangles", scene.mesh().triangle_count()},
+                                        {"width", a.width},
+                                        {"height", a.height},
+                                        {"load_ms", loaded->load_ms},
+                                        {"build_ms", scene.build_ms()},
+                                        {"render_ms", render_ms},
+                                        {"mrays_per_s", rays / (render_ms * 1e3)},
+                                        {"accel", a.accel.accel},
+                                        {"kernel", a.accel.kernel},
+                                        {"output", a.output}};
     fmt::print("{}\n", report_line.dump());
     return 0;
 }

@@ -18,9 +18,8 @@ Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel
         return mesh.error();
     LoadedScene out;
     out.load_ms = timer.elapsed_ms();
-    with_thread_limit(accel.threads, [&] {
-        out.scene = std::make_unique<Scene>(std::move(*mesh), opt);
-    });
+    with_thread_limit(accel.threads,
+                      [&] { out.scene = std::make_unique<Scene>(std::move(*mesh), opt); });
     return out;
 }
 

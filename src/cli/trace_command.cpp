@@ -35,11 +35,13 @@ int run_trace(const TraceArgs& a) {
         }
     });
     std::sort(times.begin(), times.end());
-    const double median = times.size() % 2 ? times[times.size() / 2]
-                                           : 0.5 * (times[times.size() / 2 - 1] + times[times.size() / 2]);
+    const double median = times.size() % 2
+                              ? times[times.size() / 2]
+                              : 0.5 * (times[times.size() / 2 - 1] + times[times.size() / 2]);
     if (auto w = write_hits(a.output, hits); !w)
         return report(w.error());
-    const auto found = std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.found(); });
+    const auto found =
+        std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.found(); });
     const unsigned threads = a.accel.threads ? a.accel.threads : hardware_threads();
     const nlohmann::json report_line = {
         {"triangles", scene.mesh().triangle_count()},
@@ -55,9 +57,10 @@ int run_trace(const TraceArgs& a) {
         {"trace_ms", median},
         {"mrays_per_s", median > 0 ? double(rays->size()) / (median * 1e3) : 0.0},
         {"accel_bytes", scene.accel_memory_bytes()},
-        {"bytes_per_triangle", scene.mesh().triangle_count()
-                                   ? double(scene.accel_memory_bytes()) / double(scene.mesh().triangle_count())
-                                   : 0.0}};
+        {"bytes_per_triangle",
+         scene.mesh().triangle_count()
+             ? double(scene.accel_memory_bytes()) / double(scene.mesh().triangle_count())
+             : 0.0}};
     fmt::print("{}\n", report_line.dump());
     return 0;
 }

@@ -2,12 +2,13 @@
 // read_file and write_file_atomically on POSIX file descriptors.
 #include <tritrace/core/file.h>
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 
 namespace tritrace {
 
@@ -53,8 +54,8 @@ Expected<std::vector<char>> read_file(const std::string& path, std::size_t max_b
             break;
         if (data.size() + static_cast<std::size_t>(n) > max_bytes) {
             ::close(fd);
-            return Error{path, 0, 0, "file is over the limit of " + std::to_string(max_bytes) +
-                                         " bytes"};
+            return Error{path, 0, 0,
+                         "file is over the limit of " + std::to_string(max_bytes) + " bytes"};
         }
         data.insert(data.end(), buf, buf + n);
     }

@@ -28,6 +28,8 @@ void* large_allocate(std::size_t bytes) {
     return p;
 }
 
-void large_deallocate(void* p) noexcept { std::free(p); }
+void large_deallocate(void* p) noexcept {
+    std::free(p);
+}
 
 } // namespace tritrace::detail

@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: MIT
 // load_mesh: read the file, pick the parser by extension.
-#include <tritrace/io/mesh_io.h>
-
 #include <tritrace/core/file.h>
+#include <tritrace/io/mesh_io.h>
 
 #include <algorithm>
 #include <cctype>

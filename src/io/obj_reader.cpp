@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Wavefront OBJ parser: a single pass over the text with std::from_chars, no allocation per line.
-#include <tritrace/io/mesh_io.h>
-
 #include "parse_util.h"
+
+#include <tritrace/io/mesh_io.h>
 
 #include <cstring>
 #include <vector>
@@ -13,7 +13,9 @@ namespace {
 
 class ObjParser {
 public:
-    ObjParser(std::string_view text, const std::string& path) : text_(text), path_(path) {}
+    ObjParser(std::string_view text, const std::string& path)
+        : text_(text)
+        , path_(path) {}
 
     Expected<TriangleMesh> run() {
         if (text_.empty())
@@ -28,8 +30,8 @@ public:
         std::size_t pos = 0, line = 0;
         while (pos < text_.size()) {
             ++line;
-            const char* nl = static_cast<const char*>(
-                std::memchr(text_.data() + pos, '\n', text_.size() - pos));
+            const char* nl =
+                static_cast<const char*>(std::memchr(text_.data() + pos, '\n', text_.size() - pos));
             const std::size_t end = nl ? static_cast<std::size_t>(nl - text_.data()) : text_.size();
             if (auto err = parse_line(text_.substr(pos, end - pos), line))
                 return *err;
@@ -95,8 +97,8 @@ private:
             // Skip "/vt", "//vn", "/vt/vn": only the position index matters here.
             for (int slash = 0; slash < 2 && !c.done() && c.peek() == '/'; ++slash) {
                 c.advance();
-                if (!c.done() && (c.peek() == '-' || c.peek() == '+' ||
-                                  (c.peek() >= '0' && c.peek() <= '9'))) {
+                if (!c.done() &&
+                    (c.peek() == '-' || c.peek() == '+' || (c.peek() >= '0' && c.peek() <= '9'))) {
                     long long ignored;
                     if (auto e = c.parse_int(ignored))
                         return err(line, c, std::string("bad face corner: ") + *e);

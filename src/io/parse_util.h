@@ -10,7 +10,9 @@
 
 namespace tritrace::detail {
 
-inline bool is_space(char ch) { return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\v' || ch == '\f'; }
+inline bool is_space(char ch) {
+    return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\v' || ch == '\f';
+}
 
 /// Reads tokens from a line. Errors come back as messages; the caller adds file and line.
 struct Cursor {

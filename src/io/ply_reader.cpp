@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 // PLY parser: header, then ascii or binary (either endianness) element data.
-#include <tritrace/io/mesh_io.h>
-
 #include "parse_util.h"
+
+#include <tritrace/io/mesh_io.h>
 
 #include <bit>
 #include <cstring>
@@ -15,28 +15,46 @@ namespace {
 enum class PlyType { I8, U8, I16, U16, I32, U32, F32, F64 };
 
 std::optional<PlyType> parse_type(std::string_view s) {
-    if (s == "char" || s == "int8") return PlyType::I8;
-    if (s == "uchar" || s == "uint8") return PlyType::U8;
-    if (s == "short" || s == "int16") return PlyType::I16;
-    if (s == "ushort" || s == "uint16") return PlyType::U16;
-    if (s == "int" || s == "int32") return PlyType::I32;
-    if (s == "uint" || s == "uint32") return PlyType::U32;
-    if (s == "float" || s == "float32") return PlyType::F32;
-    if (s == "double" || s == "float64") return PlyType::F64;
+    if (s == "char" || s == "int8")
+        return PlyType::I8;
+    if (s == "uchar" || s == "uint8")
+        return PlyType::U8;
+    if (s == "short" || s == "int16")
+        return PlyType::I16;
+    if (s == "ushort" || s == "uint16")
+        return PlyType::U16;
+    if (s == "int" || s == "int32")
+        return PlyType::I32;
+    if (s == "uint" || s == "uint32")
+        return PlyType::U32;
+    if (s == "float" || s == "float32")
+        return PlyType::F32;
+    if (s == "double" || s == "float64")
+        return PlyType::F64;
     return std::nullopt;
 }
 
 std::size_t type_size(PlyType t) {
     switch (t) {
-    case PlyType::I8: case PlyType::U8: return 1;
-    case PlyType::I16: case PlyType::U16: return 2;
-    case PlyType::I32: case PlyType::U32: case PlyType::F32: return 4;
-    case PlyType::F64: return 8;
+    case PlyType::I8:
+    case PlyType::U8:
+        return 1;
+    case PlyType::I16:
+    case PlyType::U16:
+        return 2;
+    case PlyType::I32:
+    case PlyType::U32:
+    case PlyType::F32:
+        return 4;
+    case PlyType::F64:
+        return 8;
     }
     return 1;
 }
 
-bool is_integer(PlyType t) { return t != PlyType::F32 && t != PlyType::F64; }
+bool is_integer(PlyType t) {
+    return t != PlyType::F32 && t != PlyType::F64;
+}
 
 struct Property {
     std::string name;
@@ -55,7 +73,9 @@ enum class Format { Ascii, BinaryLittle, BinaryBig };
 
 class PlyParser {
 public:
-    PlyParser(std::string_view bytes, const std::string& path) : data_(bytes), path_(path) {}
+    PlyParser(std::string_view bytes, const std::string& path)
+        : data_(bytes)
+        , path_(path) {}
 
     Expected<TriangleMesh> run() {
         if (data_.empty())
@@ -106,12 +126,17 @@ private:
                 continue;
             if (kw == "format") {
                 const std::string_view f = c.word(), ver = c.word();
-                if (f == "ascii") format_ = Format::Ascii;
-                else if (f == "binary_little_endian") format_ = Format::BinaryLittle;
-                else if (f == "binary_big_endian") format_ = Format::BinaryBig;
-                else return Error{path_, line, 0, "unknown PLY format '" + std::string(f) + "'"};
+                if (f == "ascii")
+                    format_ = Format::Ascii;
+                else if (f == "binary_little_endian")
+                    format_ = Format::BinaryLittle;
+                else if (f == "binary_big_endian")
+                    format_ = Format::BinaryBig;
+                else
+                    return Error{path_, line, 0, "unknown PLY format '" + std::string(f) + "'"};
                 if (ver != "1.0")
-                    return Error{path_, line, 0, "unsupported PLY version '" + std::string(ver) + "'"};
+                    return Error{path_, line, 0,
+                                 "unsupported PLY version '" + std::string(ver) + "'"};
                 saw_format = true;
             } else if (kw == "element") {
                 Element el;
@@ -178,7 +203,9 @@ private:
             // Refuse counts that cannot fit in what is left, before reserving anything.
             std::size_t min_record = 0;
             for (const Property& p : el.props)
-                min_record += format_ == Format::Ascii ? 2 : (p.is_list ? type_size(p.count_type) : type_size(p.type));
+                min_record += format_ == Format::Ascii
+                                  ? 2
+                                  : (p.is_list ? type_size(p.count_type) : type_size(p.type));
             const std::size_t left = data_.size() - pos_;
             if (min_record > 0 && el.count > left / min_record)
                 return Error{path_, 0, 0,
@@ -196,7 +223,8 @@ private:
 
     // --- record handling shared by both encodings ----------------------------------------
     template <typename ReadScalar, typename ReadInt>
-    std::optional<Error> read_records(const Element& el, ReadScalar&& read_scalar, ReadInt&& read_int) {
+    std::optional<Error> read_records(const Element& el, ReadScalar&& read_scalar,
+                                      ReadInt&& read_int) {
         const bool is_vertex = el.name == "vertex", is_face = el.name == "face";
         if (is_vertex)
             mesh_.vertices.reserve(el.count);
@@ -209,10 +237,12 @@ private:
                         return e;
                     if (n < 0)
                         return fail("negative list length");
-                    const bool indices = is_face && (prop.name == "vertex_indices" || prop.name == "vertex_index");
+                    const bool indices =
+                        is_face && (prop.name == "vertex_indices" || prop.name == "vertex_index");
                     if (indices) {
                         if (n < 3)
-                            return fail("face needs at least 3 vertices, found " + std::to_string(n));
+                            return fail("face needs at least 3 vertices, found " +
+                                        std::to_string(n));
                         corners_.clear();
                     }
                     for (long long k = 0; k < n; ++k) {
@@ -236,7 +266,8 @@ private:
                     double x = 0;
                     if (auto e = read_scalar(prop.type, x))
                         return e;
-                    if (is_vertex && prop.name.size() == 1 && prop.name[0] >= 'x' && prop.name[0] <= 'z') {
+                    if (is_vertex && prop.name.size() == 1 && prop.name[0] >= 'x' &&
+                        prop.name[0] <= 'z') {
                         const float f = static_cast<float>(x);
                         if (!std::isfinite(f))
                             return fail("non-finite vertex coordinate");
@@ -315,19 +346,57 @@ private:
         unsigned char b[8];
         std::memcpy(b, data_.data() + pos_, n);
         pos_ += n;
-        const bool swap = (format_ == Format::BinaryBig) != (std::endian::native == std::endian::big);
+        const bool swap =
+            (format_ == Format::BinaryBig) != (std::endian::native == std::endian::big);
         if (swap)
             for (std::size_t i = 0; i < n / 2; ++i)
                 std::swap(b[i], b[n - 1 - i]);
         switch (t) {
-        case PlyType::I8: { std::int8_t v; std::memcpy(&v, b, 1); out = v; break; }
-        case PlyType::U8: out = b[0]; break;
-        case PlyType::I16: { std::int16_t v; std::memcpy(&v, b, 2); out = v; break; }
-        case PlyType::U16: { std::uint16_t v; std::memcpy(&v, b, 2); out = v; break; }
-        case PlyType::I32: { std::int32_t v; std::memcpy(&v, b, 4); out = v; break; }
-        case PlyType::U32: { std::uint32_t v; std::memcpy(&v, b, 4); out = v; break; }
-        case PlyType::F32: { float v; std::memcpy(&v, b, 4); out = v; break; }
-        case PlyType::F64: { double v; std::memcpy(&v, b, 8); out = v; break; }
+        case PlyType::I8: {
+            std::int8_t v;
+            std::memcpy(&v, b, 1);
+            out = v;
+            break;
+        }
+        case PlyType::U8:
+            out = b[0];
+            break;
+        case PlyType::I16: {
+            std::int16_t v;
+            std::memcpy(&v, b, 2);
+            out = v;
+            break;
+        }
+        case PlyType::U16: {
+            std::uint16_t v;
+            std::memcpy(&v, b, 2);
+            out = v;
+            break;
+        }
+        case PlyType::I32: {
+            std::int32_t v;
+            std::memcpy(&v, b, 4);
+            out = v;
+            break;
+        }
+        case PlyType::U32: {
+            std::uint32_t v;
+            std::memcpy(&v, b, 4);
+            out = v;
+            break;
+        }
+        case PlyType::F32: {
+            float v;
+            std::memcpy(&v, b, 4);
+            out = v;
+            break;
+        }
+        case PlyType::F64: {
+            double v;
+            std::memcpy(&v, b, 8);
+            out = v;
+            break;
+        }
         }
         return std::nullopt;
     }

@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: MIT
 // .rays and .hits: fixed-size little-endian records behind an 8-byte magic and a count.
-#include <tritrace/io/ray_file.h>
-
 #include <tritrace/core/file.h>
+#include <tritrace/io/ray_file.h>
 
 #include <bit>
 #include <cstdint>
@@ -39,18 +38,20 @@ template <typename Record>
 Expected<std::vector<Record>> parse_records(std::string_view bytes, const std::string& path,
                                             std::string_view magic, const char* what) {
     if (bytes.size() < kHeaderBytes)
-        return Error{path, 0, 0, std::string("too short for a ") + what + " file header (" +
-                                     std::to_string(bytes.size()) + " bytes)"};
+        return Error{path, 0, 0,
+                     std::string("too short for a ") + what + " file header (" +
+                         std::to_string(bytes.size()) + " bytes)"};
     if (bytes.substr(0, 8) != magic)
-        return Error{path, 0, 0, std::string("not a ") + what + " file (magic is not '" +
-                                     std::string(magic) + "')"};
+        return Error{path, 0, 0,
+                     std::string("not a ") + what + " file (magic is not '" + std::string(magic) +
+                         "')"};
     const std::uint64_t count = load_u64_le(bytes.data() + 8);
     const std::uint64_t payload = bytes.size() - kHeaderBytes;
     if (count > payload / sizeof(Record) || payload != count * sizeof(Record))
-        return Error{path, 0, 0, "header says " + std::to_string(count) + " records (" +
-                                     std::to_string(count * sizeof(Record)) +
-                                     " bytes) but the file holds " + std::to_string(payload) +
-                                     " bytes after the header"};
+        return Error{path, 0, 0,
+                     "header says " + std::to_string(count) + " records (" +
+                         std::to_string(count * sizeof(Record)) + " bytes) but the file holds " +
+                         std::to_string(payload) + " bytes after the header"};
     std::vector<Record> out(count);
     if (payload > 0) // memcpy with a null pointer is undefined even for 0 bytes
         std::memcpy(out.data(), bytes.data() + kHeaderBytes, payload);

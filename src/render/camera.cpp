@@ -11,7 +11,8 @@ namespace {
 constexpr float kPi = 3.14159265358979f;
 }
 
-Camera::Camera(const CameraDesc& d) : desc_(d) {
+Camera::Camera(const CameraDesc& d)
+    : desc_(d) {
     if (d.width <= 0 || d.height <= 0)
         throw std::invalid_argument("camera: width and height must be positive");
     if (!is_finite(d.eye) || !is_finite(d.target) || !is_finite(d.up))
@@ -42,7 +43,8 @@ CameraDesc Camera::frame(const Aabb& bounds, int width, int height, float fov_y_
     const float radius = std::max(0.5f * length(bounds.extent()), 1e-6f);
     // Fit the bounding sphere into the narrower of the two fields of view, with a small margin.
     const float half_v = 0.5f * fov_y_degrees * kPi / 180.0f;
-    const float half_h = std::atan(std::tan(half_v) * static_cast<float>(width) / static_cast<float>(height));
+    const float half_h =
+        std::atan(std::tan(half_v) * static_cast<float>(width) / static_cast<float>(height));
     const float dist = 1.05f * radius / std::sin(std::min(half_v, half_h));
     const Vec3 view_dir = normalize(Vec3{0.45f, 0.35f, 1.0f});
     d.eye = c + view_dir * dist;

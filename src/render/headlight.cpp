@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Headlight renderer: primary rays in row batches through Scene's batch query.
-#include <tritrace/render/headlight.h>
-
 #include <tritrace/core/parallel.h>
+#include <tritrace/render/headlight.h>
 
 #include <atomic>
 #include <cmath>

@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Image encoders (PNG through stb_image_write, PPM and PFM by hand) and the PFM/PPM reader.
-#include <tritrace/render/image.h>
-
 #include <tritrace/core/file.h>
+#include <tritrace/render/image.h>
 
 #include <algorithm>
 #include <cmath>
@@ -46,16 +45,20 @@ std::vector<std::uint8_t> to_srgb8(const Image& img) {
     std::vector<std::uint8_t> out(img.pixels.size() * 3);
     for (std::size_t i = 0; i < img.pixels.size(); ++i)
         for (int k = 0; k < 3; ++k)
-            out[3 * i + k] = static_cast<std::uint8_t>(std::lround(linear_to_srgb(img.pixels[i][k]) * 255.0f));
+            out[3 * i + k] =
+                static_cast<std::uint8_t>(std::lround(linear_to_srgb(img.pixels[i][k]) * 255.0f));
     return out;
 }
 
-void append(std::vector<std::uint8_t>& buf, std::string_view s) { buf.insert(buf.end(), s.begin(), s.end()); }
+void append(std::vector<std::uint8_t>& buf, std::string_view s) {
+    buf.insert(buf.end(), s.begin(), s.end());
+}
 
 } // namespace
 
 Expected<void> write_image(const std::string& path, const Image& img) {
-    if (img.width <= 0 || img.height <= 0 || img.pixels.size() != std::size_t(img.width) * img.height)
+    if (img.width <= 0 || img.height <= 0 ||
+        img.pixels.size() != std::size_t(img.width) * img.height)
         return Error{path, 0, 0, "image has no pixels"};
     const std::string ext = lower_extension(path);
     std::vector<std::uint8_t> buf;
@@ -63,17 +66,20 @@ Expected<void> write_image(const std::string& path, const Image& img) {
         const std::vector<std::uint8_t> px = to_srgb8(img);
         auto sink = [](void* ctx, void* data, int size) {
             auto* b = static_cast<std::vector<std::uint8_t>*>(ctx);
-            b->insert(b->end(), static_cast<std::uint8_t*>(data), static_cast<std::uint8_t*>(data) + size);
+            b->insert(b->end(), static_cast<std::uint8_t*>(data),
+                      static_cast<std::uint8_t*>(data) + size);
         };
         if (!stbi_write_png_to_func(sink, &buf, img.width, img.height, 3, px.data(), img.width * 3))
             return Error{path, 0, 0, "PNG encoding failed"};
     } else if (ext == "ppm") {
-        append(buf, "P6\n" + std::to_string(img.width) + " " + std::to_string(img.height) + "\n255\n");
+        append(buf,
+               "P6\n" + std::to_string(img.width) + " " + std::to_string(img.height) + "\n255\n");
         const std::vector<std::uint8_t> px = to_srgb8(img);
         buf.insert(buf.end(), px.begin(), px.end());
     } else if (ext == "pfm") {
         // PFM: rows bottom to top; a negative scale means little-endian floats.
-        append(buf, "PF\n" + std::to_string(img.width) + " " + std::to_string(img.height) + "\n-1.0\n");
+        append(buf,
+               "PF\n" + std::to_string(img.width) + " " + std::to_string(img.height) + "\n-1.0\n");
         for (int y = img.height - 1; y >= 0; --y)
             for (int x = 0; x < img.width; ++x) {
                 const Vec3& p = img.at(x, y);
@@ -82,7 +88,8 @@ Expected<void> write_image(const std::string& path, const Image& img) {
                 buf.insert(buf.end(), b, b + sizeof rgb);
             }
     } else {
-        return Error{path, 0, 0, "unknown image format '." + ext + "' (expected .png, .ppm or .pfm)"};
+        return Error{path, 0, 0,
+                     "unknown image format '." + ext + "' (expected .png, .ppm or .pfm)"};
     }
     return write_file_atomically(path, buf);
 }

@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Primary, diffuse-bounce and shadow ray sets for benchmarks and `tritrace rays`.
-#include <tritrace/render/ray_sets.h>
-
 #include <tritrace/core/parallel.h>
 #include <tritrace/math/rng.h>
+#include <tritrace/render/ray_sets.h>
 
 #include <cmath>
 
@@ -29,8 +28,9 @@ Vec3 default_light(const Aabb& b) {
     return b.center() + Vec3{0.3f * e.x, 1.5f * e.y + 0.5f * e.x, 0.8f * e.z + 0.5f * e.x};
 }
 
-std::vector<Ray> make_secondary_rays(const Scene& scene, std::span<const Ray> primary, RaySetKind kind,
-                                     std::uint64_t seed, std::optional<Vec3> light) {
+std::vector<Ray> make_secondary_rays(const Scene& scene, std::span<const Ray> primary,
+                                     RaySetKind kind, std::uint64_t seed,
+                                     std::optional<Vec3> light) {
     std::vector<Hit> hits(primary.size());
     scene.intersect(primary, hits);
     const Aabb bounds = scene.mesh().bounds();
@@ -59,7 +59,8 @@ std::vector<Ray> make_secondary_rays(const Scene& scene, std::span<const Ray> pr
             const float rad = std::sqrt(u1), phi = 6.28318530718f * u2;
             const Vec3 a = std::fabs(n.x) > 0.9f ? Vec3{0, 1, 0} : Vec3{1, 0, 0};
             const Vec3 t = normalize(cross(a, n)), b = cross(n, t);
-            s.dir = t * (rad * std::cos(phi)) + b * (rad * std::sin(phi)) + n * std::sqrt(std::max(0.0f, 1 - u1));
+            s.dir = t * (rad * std::cos(phi)) + b * (rad * std::sin(phi)) +
+                    n * std::sqrt(std::max(0.0f, 1 - u1));
         }
         out.push_back(s);
     }

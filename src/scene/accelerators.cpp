@@ -12,7 +12,8 @@ namespace {
 template <template <typename> class Kernel>
 class BruteForceAccel final : public Accelerator {
 public:
-    explicit BruteForceAccel(const TriangleMesh& mesh) : brute_(mesh) {}
+    explicit BruteForceAccel(const TriangleMesh& mesh)
+        : brute_(mesh) {}
     Hit intersect(const Ray& ray, Query q) const noexcept override {
         return q == Query::Closest ? brute_.template intersect<Query::Closest>(ray)
                                    : brute_.template intersect<Query::AnyHit>(ray);
@@ -28,8 +29,11 @@ private:
 /// The BVH with its built-in SIMD watertight test.
 class BvhAccel final : public Accelerator {
 public:
-    explicit BvhAccel(const TriangleMesh& mesh) : bvh_(Bvh::build(mesh)) {}
-    Hit intersect(const Ray& ray, Query q) const noexcept override { return bvh_.intersect(ray, q); }
+    explicit BvhAccel(const TriangleMesh& mesh)
+        : bvh_(Bvh::build(mesh)) {}
+    Hit intersect(const Ray& ray, Query q) const noexcept override {
+        return bvh_.intersect(ray, q);
+    }
     void intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const override {
         bvh_.intersect(rays, hits, q);
     }
@@ -44,7 +48,8 @@ private:
 template <template <typename> class Kernel>
 class BvhKernelAccel final : public Accelerator {
 public:
-    explicit BvhKernelAccel(const TriangleMesh& mesh) : bvh_(Bvh::build(mesh)) {
+    explicit BvhKernelAccel(const TriangleMesh& mesh)
+        : bvh_(Bvh::build(mesh)) {
         records_.reserve(mesh.triangle_count());
         for (std::size_t i = 0; i < mesh.triangle_count(); ++i) {
             const auto c = mesh.corners(i);
@@ -71,9 +76,12 @@ private:
 
 std::unique_ptr<Accelerator> make_brute_force(const TriangleMesh& mesh, KernelKind kernel) {
     switch (kernel) {
-    case KernelKind::Moller: return std::make_unique<BruteForceAccel<MollerKernel>>(mesh);
-    case KernelKind::Seed: return std::make_unique<BruteForceAccel<SeedKernel>>(mesh);
-    case KernelKind::Watertight: break;
+    case KernelKind::Moller:
+        return std::make_unique<BruteForceAccel<MollerKernel>>(mesh);
+    case KernelKind::Seed:
+        return std::make_unique<BruteForceAccel<SeedKernel>>(mesh);
+    case KernelKind::Watertight:
+        break;
     }
     return std::make_unique<BruteForceAccel<WatertightKernel>>(mesh);
 }
@@ -85,9 +93,12 @@ std::unique_ptr<Accelerator> make_accelerator(const TriangleMesh& mesh,
     if (options.accel == AccelKind::BruteForce)
         return make_brute_force(mesh, options.kernel);
     switch (options.kernel) {
-    case KernelKind::Moller: return std::make_unique<BvhKernelAccel<MollerKernel>>(mesh);
-    case KernelKind::Seed: return std::make_unique<BvhKernelAccel<SeedKernel>>(mesh);
-    case KernelKind::Watertight: break;
+    case KernelKind::Moller:
+        return std::make_unique<BvhKernelAccel<MollerKernel>>(mesh);
+    case KernelKind::Seed:
+        return std::make_unique<BvhKernelAccel<SeedKernel>>(mesh);
+    case KernelKind::Watertight:
+        break;
     }
     return std::make_unique<BvhAccel>(mesh);
 }

@@ -1,11 +1,10 @@
 // SPDX-License-Identifier: MIT
 // Scene: picks and builds the accelerator, and runs batch queries in parallel.
-#include <tritrace/scene/scene.h>
-
 #include "accelerators.h"
 
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
+#include <tritrace/scene/scene.h>
 
 #include <stdexcept>
 

@@ -6,9 +6,9 @@
 #include <tritrace/accel/brute_force.h>
 #include <tritrace/accel/bvh.h>
 #include <tritrace/accel/traverse.h>
-#include <tritrace/geometry/kernels.h>
 #include <tritrace/core/file.h>
 #include <tritrace/core/parallel.h>
+#include <tritrace/geometry/kernels.h>
 #include <tritrace/render/ray_sets.h>
 #include <tritrace/scene/scene.h>
 
@@ -32,8 +32,10 @@ std::vector<SimdPath> supported_paths() {
 /// triangles, a mix with degenerate ones.
 TriangleMesh scene_for(int kind, std::uint64_t seed) {
     switch (kind) {
-    case 0: return test::make_random_triangles(seed, 300);
-    case 1: return test::make_icosphere(3);
+    case 0:
+        return test::make_random_triangles(seed, 300);
+    case 1:
+        return test::make_icosphere(3);
     case 2: {
         TriangleMesh m = test::make_random_triangles(seed, 5);
         for (int i = 0; i < 200; ++i)
@@ -79,11 +81,13 @@ TEST(Bvh, BitIdenticalToBruteForceOnEveryPath) {
                     cfg.max_leaf_size = leaf;
                     Bvh bvh = Bvh::build(mesh, cfg);
                     for (SimdPath path : supported_paths()) {
-                        SCOPED_TRACE(std::string(to_string(path)) + " leaf " + std::to_string(leaf));
+                        SCOPED_TRACE(std::string(to_string(path)) + " leaf " +
+                                     std::to_string(leaf));
                         bvh.set_simd_path(path);
                         for (std::size_t i = 0; i < rays.size(); ++i) {
                             expect_same_hit(bvh.intersect(rays[i]), oracle.intersect(rays[i]), i);
-                            EXPECT_EQ(bvh.occluded(rays[i]), oracle.occluded(rays[i])) << "ray " << i;
+                            EXPECT_EQ(bvh.occluded(rays[i]), oracle.occluded(rays[i]))
+                                << "ray " << i;
                         }
                     }
                 }
@@ -128,9 +132,10 @@ TEST(Bvh, GenericTraversalWithOtherKernelsMatchesBruteForce) {
     }
     for (const Ray& r : test::make_random_rays(6, 3000)) {
         const auto rd = MollerKernel<float>::prepare(r);
-        const Hit got = traverse<Query::Closest>(bvh, r, [&](std::uint32_t p, float tm, Crossing<float>& c) {
-            return MollerKernel<float>::intersect(recs[p], r, rd, tm, c);
-        });
+        const Hit got =
+            traverse<Query::Closest>(bvh, r, [&](std::uint32_t p, float tm, Crossing<float>& c) {
+                return MollerKernel<float>::intersect(recs[p], r, rd, tm, c);
+            });
         const Hit want = oracle.intersect(r);
         ASSERT_EQ(got.prim, want.prim);
         EXPECT_EQ(got.t, want.t);
@@ -217,7 +222,8 @@ TEST(Bvh, EmptyAndSingleTriangleScenes) {
 
 TEST(Bvh, InvalidRaysMissOnEveryPath) {
     Bvh bvh = Bvh::build(test::make_icosphere(2));
-    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+    const float nan = std::numeric_limits<float>::quiet_NaN(),
+                inf = std::numeric_limits<float>::infinity();
     std::vector<Ray> bad(6);
     for (Ray& r : bad)
         r.dir = {0, 0, 1};
@@ -403,7 +409,8 @@ TEST(Bvh, BatchPacketsMatchSingleRaysOnCoherentRays) {
     const BruteForce<WatertightKernel, float> oracle(mesh);
     for (SimdPath p : supported_paths()) {
         bvh.set_simd_path(p);
-        for (const std::vector<Ray>* set : {static_cast<const std::vector<Ray>*>(&primary), &shadow}) {
+        for (const std::vector<Ray>* set :
+             {static_cast<const std::vector<Ray>*>(&primary), &shadow}) {
             std::vector<Hit> closest(set->size()), any(set->size());
             bvh.intersect(*set, closest, Query::Closest);
             bvh.intersect(*set, any, Query::AnyHit);

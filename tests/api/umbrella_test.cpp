@@ -16,7 +16,8 @@ TEST(Api, ReadmeExampleWorks) {
     EXPECT_TRUE(hit.found());
     EXPECT_TRUE(scene.occluded(ray));
     tritrace::BruteForce<tritrace::WatertightKernel, double> oracle(scene.mesh());
-    const auto want = oracle.intersect(tritrace::Rayd{tritrace::Vec3d(ray.org), 0.0, tritrace::Vec3d(ray.dir)});
+    const auto want =
+        oracle.intersect(tritrace::Rayd{tritrace::Vec3d(ray.org), 0.0, tritrace::Vec3d(ray.dir)});
     EXPECT_EQ(want.prim, hit.prim);
     EXPECT_NEAR(want.t, hit.t, 1e-4);
     tritrace::Camera cam(tritrace::Camera::frame(b, 32, 24));

@@ -10,13 +10,13 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sys/wait.h>
-#include <unistd.h>
 
 namespace tritrace {
 namespace {
@@ -35,7 +35,8 @@ CliRun run(const std::string& args) {
     std::filesystem::create_directories(kOut);
     // ctest runs test cases as parallel processes: one stderr file per process and call.
     static int calls = 0;
-    const std::string err_path = kOut + "/stderr." + std::to_string(getpid()) + "." + std::to_string(calls++) + ".txt";
+    const std::string err_path =
+        kOut + "/stderr." + std::to_string(getpid()) + "." + std::to_string(calls++) + ".txt";
     const std::string cmd = kCli + " " + args + " 2>" + err_path + " </dev/null";
     FILE* p = popen(cmd.c_str(), "r");
     CliRun r{-1, {}, {}};
@@ -78,7 +79,8 @@ TEST(Cli, HelpAndUsageErrors) {
     EXPECT_EQ(run("render x.obj -o y.png --eye 1,2,nan").code, 2);
     EXPECT_EQ(run("trace a.obj b.rays -o c.hits --accel octree").code, 2);
     EXPECT_EQ(run("trace a.obj b.rays -o c.hits --bogus").code, 2);
-    const CliRun same = run("render " + kSrc + "/examples/bunny.obj -o " + kOut + "/x.png --eye 0,0,0 --target 0,0,0");
+    const CliRun same = run("render " + kSrc + "/examples/bunny.obj -o " + kOut +
+                            "/x.png --eye 0,0,0 --target 0,0,0");
     EXPECT_EQ(same.code, 2);
     EXPECT_NE(same.err.find("eye and target"), std::string::npos) << same.err;
 }
@@ -92,7 +94,8 @@ TEST(Cli, InputErrorsNameTheFileAndLine) {
     EXPECT_EQ(bad.code, 1);
     EXPECT_NE(bad.err.find("bad.obj:4:"), std::string::npos) << bad.err;
     write_text(kOut + "/bad.rays", "TTRAYS01\x05");
-    const CliRun rays = run("trace " + kSrc + "/examples/bunny.obj " + kOut + "/bad.rays -o " + kOut + "/x.hits");
+    const CliRun rays =
+        run("trace " + kSrc + "/examples/bunny.obj " + kOut + "/bad.rays -o " + kOut + "/x.hits");
     EXPECT_EQ(rays.code, 1);
     EXPECT_NE(rays.err.find("bad.rays"), std::string::npos) << rays.err;
     EXPECT_FALSE(std::filesystem::exists(kOut + "/x.hits"));
@@ -138,7 +141,8 @@ TEST(Cli, TraceMatchesTheOracleForBothQueries) {
     ASSERT_TRUE(write_rays(kOut + "/mixed.rays", rays));
     const BruteForce<WatertightKernel, float> oracle(*mesh);
     for (const char* accel : {"bvh", "brute"}) {
-        const CliRun r = run("trace " + scene + " " + kOut + "/mixed.rays -o " + kOut + "/mixed.hits --repeat 3 --accel " + accel);
+        const CliRun r = run("trace " + scene + " " + kOut + "/mixed.rays -o " + kOut +
+                             "/mixed.hits --repeat 3 --accel " + accel);
         ASSERT_EQ(r.code, 0) << r.err;
         const auto j = last_json_line(r.out);
         for (const char* key : {"triangles", "rays", "build_ms", "trace_ms", "mrays_per_s"})
@@ -156,7 +160,8 @@ TEST(Cli, TraceMatchesTheOracleForBothQueries) {
             found += want.found();
         }
         EXPECT_GT(found, 100u);
-        const CliRun o = run("trace " + scene + " " + kOut + "/mixed.rays -o " + kOut + "/occ.hits --occlusion --accel " + accel);
+        const CliRun o = run("trace " + scene + " " + kOut + "/mixed.rays -o " + kOut +
+                             "/occ.hits --occlusion --accel " + accel);
         ASSERT_EQ(o.code, 0) << o.err;
         const auto occ = read_hits(kOut + "/occ.hits");
         ASSERT_TRUE(occ);
@@ -176,7 +181,8 @@ TEST(Cli, TraceAgreesWithOracleOnSharedScenes) {
     if (!std::filesystem::exists(scene))
         GTEST_SKIP() << "../shared/scenes not present";
     ASSERT_EQ(run("rays " + scene + " -o " + kOut + "/engine.rays --width 64 --height 64").code, 0);
-    const CliRun r = run("trace " + scene + " " + kOut + "/engine.rays -o " + kOut + "/engine.hits");
+    const CliRun r =
+        run("trace " + scene + " " + kOut + "/engine.rays -o " + kOut + "/engine.hits");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto mesh = load_mesh(scene);
     const auto rays = read_rays(kOut + "/engine.rays");
@@ -193,7 +199,8 @@ TEST(Cli, TraceAgreesWithOracleOnSharedScenes) {
 TEST(Cli, RenderMatchesGoldenImage) {
     const std::string golden = kSrc + "/tests/golden/bunny_headlight_128.pfm";
     const std::string actual = kOut + "/bunny_headlight_128.pfm";
-    const CliRun r = run("render " + kSrc + "/examples/bunny.obj -o " + actual + " --width 128 --height 128");
+    const CliRun r =
+        run("render " + kSrc + "/examples/bunny.obj -o " + actual + " --width 128 --height 128");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto want = read_image(golden);
     const auto got = read_image(actual);
@@ -211,10 +218,12 @@ TEST(Cli, RenderMatchesGoldenImage) {
     }
     if (beyond > want->pixels.size() / 200) {
         ASSERT_TRUE(write_image(kOut + "/bunny_headlight_128.diff.pfm", diff));
-        FAIL() << beyond << " pixels differ by more than 0.02; see " << actual << " and the .diff.pfm beside it";
+        FAIL() << beyond << " pixels differ by more than 0.02; see " << actual
+               << " and the .diff.pfm beside it";
     }
     // PNG output and the summary line.
-    const CliRun png = run("render " + kSrc + "/examples/bunny.obj -o " + kOut + "/bunny.png --width 64 --height 48 --threads 1");
+    const CliRun png = run("render " + kSrc + "/examples/bunny.obj -o " + kOut +
+                           "/bunny.png --width 64 --height 48 --threads 1");
     ASSERT_EQ(png.code, 0) << png.err;
     EXPECT_TRUE(last_json_line(png.out).contains("render_ms"));
     std::ifstream f(kOut + "/bunny.png", std::ios::binary);

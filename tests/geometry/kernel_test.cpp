@@ -19,7 +19,8 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 /// One triangle, one ray, kernel K in float.
 template <template <typename> class K>
-std::optional<Crossing<float>> cross_one(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Ray& ray) {
+std::optional<Crossing<float>> cross_one(const Vec3& p0, const Vec3& p1, const Vec3& p2,
+                                         const Ray& ray) {
     if (!is_valid(ray))
         return std::nullopt;
     const auto rec = K<float>::prepare(p0, p1, p2);
@@ -32,11 +33,17 @@ std::optional<Crossing<float>> cross_one(const Vec3& p0, const Vec3& p1, const V
 template <template <typename> class K>
 struct KernelName;
 template <>
-struct KernelName<WatertightKernel> { static constexpr const char* value = "watertight"; };
+struct KernelName<WatertightKernel> {
+    static constexpr const char* value = "watertight";
+};
 template <>
-struct KernelName<MollerKernel> { static constexpr const char* value = "moller"; };
+struct KernelName<MollerKernel> {
+    static constexpr const char* value = "moller";
+};
 template <>
-struct KernelName<SeedKernel> { static constexpr const char* value = "seed"; };
+struct KernelName<SeedKernel> {
+    static constexpr const char* value = "seed";
+};
 
 template <typename T>
 class KernelTest : public ::testing::Test {};
@@ -45,13 +52,15 @@ template <template <typename> class K>
 struct KernelTag {
     template <typename T>
     using Kernel = K<T>;
-    static std::optional<Crossing<float>> one(const Vec3& a, const Vec3& b, const Vec3& c, const Ray& r) {
+    static std::optional<Crossing<float>> one(const Vec3& a, const Vec3& b, const Vec3& c,
+                                              const Ray& r) {
         return cross_one<K>(a, b, c, r);
     }
     static constexpr const char* name = KernelName<K>::value;
 };
 
-using Kernels = ::testing::Types<KernelTag<WatertightKernel>, KernelTag<MollerKernel>, KernelTag<SeedKernel>>;
+using Kernels =
+    ::testing::Types<KernelTag<WatertightKernel>, KernelTag<MollerKernel>, KernelTag<SeedKernel>>;
 TYPED_TEST_SUITE(KernelTest, Kernels);
 
 const Vec3 A{0, 0, 0}, B{1, 0, 0}, C{0, 1, 0};
@@ -73,7 +82,8 @@ TYPED_TEST(KernelTest, AgreesWithDoubleOracleOnRandomTriangles) {
         std::size_t compared = 0;
         for (std::size_t i = 0; i < mesh.triangle_count(); ++i) {
             const auto p = mesh.corners(i);
-            const auto rec = WatertightKernel<double>::prepare(Vec3d(p[0]), Vec3d(p[1]), Vec3d(p[2]));
+            const auto rec =
+                WatertightKernel<double>::prepare(Vec3d(p[0]), Vec3d(p[1]), Vec3d(p[2]));
             for (const Ray& r : rays) {
                 const Rayd rd{Vec3d(r.org), r.t_min, Vec3d(r.dir), r.t_max};
                 Crossing<double> want;
@@ -81,13 +91,15 @@ TYPED_TEST(KernelTest, AgreesWithDoubleOracleOnRandomTriangles) {
                     rec, rd, WatertightKernel<double>::prepare(rd), rd.t_max, want);
                 const auto got = TypeParam::one(p[0], p[1], p[2], r);
                 // Within float rounding of an edge either answer is right; compare the rest.
-                const double margin = want_hit ? std::min({want.u, want.v, 1 - want.u - want.v}) : 1.0;
+                const double margin =
+                    want_hit ? std::min({want.u, want.v, 1 - want.u - want.v}) : 1.0;
                 if (want_hit && margin < 1e-4)
                     continue;
                 if (!want_hit) {
                     // A miss is only certain when a slightly fattened triangle misses too.
                     if (got) {
-                        EXPECT_LT(std::min({double(got->u), double(got->v), 1.0 - got->u - got->v}), 1e-4);
+                        EXPECT_LT(std::min({double(got->u), double(got->v), 1.0 - got->u - got->v}),
+                                  1e-4);
                     }
                     continue;
                 }
@@ -170,9 +182,9 @@ TYPED_TEST(KernelTest, RayStartingOnTheSurfaceHitsAtZero) {
 
 TYPED_TEST(KernelTest, DegenerateTrianglesNeverHit) {
     const Vec3 degenerate[][3] = {
-        {A, A, A},                                  // a point
-        {A, B, B},                                  // repeated vertex
-        {A, B, {2, 0, 0}},                          // collinear
+        {A, A, A},         // a point
+        {A, B, B},         // repeated vertex
+        {A, B, {2, 0, 0}}, // collinear
         {{0.1f, 0.1f, 0}, {0.2f, 0.2f, 0}, {0.3f, 0.3f, 0}},
     };
     for (const auto& t : degenerate)

@@ -36,7 +36,8 @@ TEST(Obj, ReadsAllCornerFormsAndNegativeIndices) {
 }
 
 TEST(Obj, FanTriangulatesPolygonsInOrder) {
-    const auto m = parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 1 0\nf 1 2 3 4 5\nf 1 2 3\n");
+    const auto m =
+        parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 1 0\nf 1 2 3 4 5\nf 1 2 3\n");
     ASSERT_TRUE(m);
     ASSERT_EQ(m->triangle_count(), 4u);
     EXPECT_EQ(m->triangles[0], (Tri{0, 1, 2}));
@@ -81,8 +82,7 @@ const std::string kTri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
 INSTANTIATE_TEST_SUITE_P(
     Table, ObjErrors,
     ::testing::Values(
-        BadCase{"empty", "", 0, "empty"},
-        BadCase{"no_faces", kTri, 0, "no faces"},
+        BadCase{"empty", "", 0, "empty"}, BadCase{"no_faces", kTri, 0, "no faces"},
         BadCase{"comments_only", "# nothing\n\n", 0, "no faces"},
         BadCase{"bad_number", "v 0 0 0\nv 1 x 0\n", 2, "expected a number"},
         BadCase{"number_suffix", "v 0 0 0\nv 1 2.0abc 0\n", 2, "after number"},
@@ -106,9 +106,11 @@ INSTANTIATE_TEST_SUITE_P(
 
 std::string ply_header(const std::string& format, int vertices, int faces,
                        const std::string& index_type = "int") {
-    return "ply\nformat " + format + " 1.0\ncomment test\nelement vertex " + std::to_string(vertices) +
+    return "ply\nformat " + format + " 1.0\ncomment test\nelement vertex " +
+           std::to_string(vertices) +
            "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
-           "element face " + std::to_string(faces) + "\nproperty list uchar " + index_type +
+           "element face " +
+           std::to_string(faces) + "\nproperty list uchar " + index_type +
            " vertex_indices\nend_header\n";
 }
 
@@ -122,7 +124,8 @@ void put(std::string& s, T v, bool big) {
 }
 
 std::string binary_quad(bool big, const std::string& index_type = "int") {
-    std::string s = ply_header(big ? "binary_big_endian" : "binary_little_endian", 4, 1, index_type);
+    std::string s =
+        ply_header(big ? "binary_big_endian" : "binary_little_endian", 4, 1, index_type);
     const float v[4][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
     for (const auto& p : v) {
         for (float x : p)
@@ -140,7 +143,8 @@ std::string binary_quad(bool big, const std::string& index_type = "int") {
 }
 
 TEST(Ply, ReadsAsciiWithPolygon) {
-    const auto m = parse_ply(ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n4 0 1 2 3\n");
+    const auto m =
+        parse_ply(ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n4 0 1 2 3\n");
     ASSERT_TRUE(m) << m.error().to_string();
     ASSERT_EQ(m->triangle_count(), 2u);
     EXPECT_EQ(m->triangles[1], (Tri{0, 2, 3}));
@@ -171,26 +175,38 @@ TEST_P(PlyErrors, ReportsError) {
 INSTANTIATE_TEST_SUITE_P(
     Table, PlyErrors,
     ::testing::Values(
-        BadCase{"empty", "", 0, "empty"},
-        BadCase{"not_ply", "plx\n", 1, "not a PLY"},
+        BadCase{"empty", "", 0, "empty"}, BadCase{"not_ply", "plx\n", 1, "not a PLY"},
         BadCase{"no_end_header", "ply\nformat ascii 1.0\n", 2, "end_header"},
         BadCase{"bad_format", "ply\nformat weird 1.0\nend_header\n", 2, "unknown PLY format"},
-        BadCase{"bad_type", "ply\nformat ascii 1.0\nelement vertex 1\nproperty quux x\nend_header\n", 4,
+        BadCase{"bad_type",
+                "ply\nformat ascii 1.0\nelement vertex 1\nproperty quux x\nend_header\n", 4,
                 "unknown property type"},
-        BadCase{"no_xyz", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n", 0,
+        BadCase{"no_xyz",
+                "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n", 0,
                 "lacks x, y and z"},
-        BadCase{"count_too_big", binary_quad(false).replace(binary_quad(false).find("vertex 4"), 8, "vertex 999999999"),
-                0, "more than the file can hold"},
-        BadCase{"truncated", binary_quad(false).substr(0, binary_quad(false).size() - 3), 0, "truncated"},
-        BadCase{"ascii_bad_number", ply_header("ascii", 4, 1) + "0 0 0 1\n1 q 0 2\n1 1 0 3\n0 1 0 4\n3 0 1 2\n", 13, "expected a number"},
-        BadCase{"ascii_short_face", ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n2 0 1\n", 16,
+        BadCase{
+            "count_too_big",
+            binary_quad(false).replace(binary_quad(false).find("vertex 4"), 8, "vertex 999999999"),
+            0, "more than the file can hold"},
+        BadCase{"truncated", binary_quad(false).substr(0, binary_quad(false).size() - 3), 0,
+                "truncated"},
+        BadCase{"ascii_bad_number",
+                ply_header("ascii", 4, 1) + "0 0 0 1\n1 q 0 2\n1 1 0 3\n0 1 0 4\n3 0 1 2\n", 13,
+                "expected a number"},
+        BadCase{"ascii_short_face",
+                ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n2 0 1\n", 16,
                 "at least 3"},
-        BadCase{"ascii_index_range", ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n3 0 1 7\n", 0,
+        BadCase{"ascii_index_range",
+                ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n3 0 1 7\n", 0,
                 "out of range"},
-        BadCase{"ascii_negative_index", ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n3 0 1 -1\n",
-                16, "out of range"},
-        BadCase{"ascii_truncated", ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n3 0 1  ", 16, "end of data"},
-        BadCase{"ascii_count_beyond_size", ply_header("ascii", 4, 1) + "0 0 0 1\n", 0, "more than the file can hold"}),
+        BadCase{"ascii_negative_index",
+                ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n3 0 1 -1\n", 16,
+                "out of range"},
+        BadCase{"ascii_truncated",
+                ply_header("ascii", 4, 1) + "0 0 0 1\n1 0 0 2\n1 1 0 3\n0 1 0 4\n3 0 1  ", 16,
+                "end of data"},
+        BadCase{"ascii_count_beyond_size", ply_header("ascii", 4, 1) + "0 0 0 1\n", 0,
+                "more than the file can hold"}),
     [](const auto& p) { return std::string(p.param.name); });
 
 // --- load_mesh -------------------------------------------------------------------------
@@ -235,7 +251,8 @@ TEST(RayFile, RoundTripsAndRejectsBadFiles) {
     EXPECT_NE(parse_rays(bytes).error().message.find("header says 2 records"), std::string::npos);
     std::string huge = "TTRAYS01" + std::string("\xff\xff\xff\xff\xff\xff\xff\x7f", 8);
     EXPECT_FALSE(parse_rays(huge));
-    EXPECT_NE(parse_rays("TTHITS01" + std::string(8, '\0')).error().message.find("magic"), std::string::npos);
+    EXPECT_NE(parse_rays("TTHITS01" + std::string(8, '\0')).error().message.find("magic"),
+              std::string::npos);
     EXPECT_TRUE(parse_rays("TTRAYS01" + std::string(8, '\0'))) << "an empty batch is fine";
 
     std::vector<Hit> hits(2);

@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: MIT
-// BruteForce: tests every triangle for every ray (the seed's loop). The oracle for all faster paths.
+// BruteForce: tests every triangle for every ray (the seed's loop). The oracle for all faster
+// paths.
 #pragma once
-
-#include <vector>
 
 #include <tritrace/geometry/hit.h>
 #include <tritrace/geometry/mesh.h>
 #include <tritrace/geometry/ray.h>
+
+#include <vector>
 
 namespace tritrace {
 
@@ -42,7 +43,8 @@ public:
         T t_max = ray.t_max;
         for (std::size_t i = 0; i < records_.size(); ++i) {
             Crossing<T> c;
-            if (K::intersect(records_[i], ray, rd, t_max, c) && (hit.prim == kInvalidPrim || c.t < hit.t)) {
+            if (K::intersect(records_[i], ray, rd, t_max, c) &&
+                (hit.prim == kInvalidPrim || c.t < hit.t)) {
                 hit = {c.t, c.u, c.v, static_cast<std::uint32_t>(i)};
                 if constexpr (Q == Query::AnyHit)
                     break;
@@ -52,7 +54,9 @@ public:
         return hit;
     }
     /// True when any triangle is hit in [ray.t_min, ray.t_max].
-    bool occluded(const RayT<T>& ray) const noexcept { return intersect<Query::AnyHit>(ray).found(); }
+    bool occluded(const RayT<T>& ray) const noexcept {
+        return intersect<Query::AnyHit>(ray).found();
+    }
 
 private:
     std::vector<typename K::Record> records_;

@@ -27,7 +27,8 @@ struct BvhBuildConfig {
 /// Thrown by Bvh::build() when the progress callback asked to stop.
 class BuildCancelled : public std::runtime_error {
 public:
-    BuildCancelled() : std::runtime_error("BVH build cancelled") {}
+    BuildCancelled()
+        : std::runtime_error("BVH build cancelled") {}
 };
 
 } // namespace tritrace

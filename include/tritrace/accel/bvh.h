@@ -2,12 +2,6 @@
 // Bvh: an 8-wide BVH over a triangle mesh with SIMD traversal chosen at run time.
 #pragma once
 
-#include <cstdint>
-#include <span>
-#include <string>
-#include <string_view>
-#include <vector>
-
 #include <tritrace/accel/build_config.h>
 #include <tritrace/accel/bvh_node.h>
 #include <tritrace/core/error.h>
@@ -15,6 +9,12 @@
 #include <tritrace/geometry/hit.h>
 #include <tritrace/geometry/mesh.h>
 #include <tritrace/geometry/ray.h>
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
 
 namespace tritrace {
 
@@ -32,13 +32,13 @@ SimdPath default_simd_path() noexcept;
 
 /// Shape and size of a built BVH.
 struct BvhStats {
-    std::size_t nodes = 0;         ///< 8-wide inner nodes
-    std::size_t leaves = 0;        ///< leaf references
-    std::size_t packets = 0;       ///< 4-triangle packets
-    std::size_t triangles = 0;     ///< triangles stored (degenerate ones are left out)
-    std::size_t max_depth = 0;     ///< in wide nodes, the root counts 1
-    double sah_cost = 0;           ///< expected node + packet tests for a random ray hitting the root box
-    std::size_t memory_bytes = 0;  ///< nodes + packets
+    std::size_t nodes = 0;     ///< 8-wide inner nodes
+    std::size_t leaves = 0;    ///< leaf references
+    std::size_t packets = 0;   ///< 4-triangle packets
+    std::size_t triangles = 0; ///< triangles stored (degenerate ones are left out)
+    std::size_t max_depth = 0; ///< in wide nodes, the root counts 1
+    double sah_cost = 0; ///< expected node + packet tests for a random ray hitting the root box
+    std::size_t memory_bytes = 0; ///< nodes + packets
 };
 
 /// Where the last build's time went, in milliseconds.

@@ -2,10 +2,10 @@
 // traverse(): portable BVH traversal with a caller-supplied triangle test (a leaf callback).
 #pragma once
 
+#include <tritrace/accel/bvh.h>
+
 #include <cmath>
 #include <limits>
-
-#include <tritrace/accel/bvh.h>
 
 namespace tritrace {
 

@@ -8,9 +8,8 @@
 #ifdef NDEBUG
 #define TT_ASSERT(cond) ((void)0)
 #else
-#define TT_ASSERT(cond)                                                                        \
-    ((cond) ? (void)0                                                                          \
-            : (std::fprintf(stderr, "%s:%d: assertion failed: %s\n", __FILE__, __LINE__,       \
-                            #cond),                                                            \
+#define TT_ASSERT(cond)                                                                            \
+    ((cond) ? (void)0                                                                              \
+            : (std::fprintf(stderr, "%s:%d: assertion failed: %s\n", __FILE__, __LINE__, #cond),   \
                std::abort()))
 #endif

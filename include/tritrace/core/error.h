@@ -37,8 +37,10 @@ struct Error {
 template <typename T>
 class Expected {
 public:
-    Expected(T value) : v_(std::in_place_index<0>, std::move(value)) {}
-    Expected(Error error) : v_(std::in_place_index<1>, std::move(error)) {}
+    Expected(T value)
+        : v_(std::in_place_index<0>, std::move(value)) {}
+    Expected(Error error)
+        : v_(std::in_place_index<1>, std::move(error)) {}
 
     bool has_value() const noexcept { return v_.index() == 0; }
     explicit operator bool() const noexcept { return has_value(); }
@@ -62,7 +64,9 @@ template <>
 class Expected<void> {
 public:
     Expected() = default;
-    Expected(Error error) : error_(std::move(error)), ok_(false) {}
+    Expected(Error error)
+        : error_(std::move(error))
+        , ok_(false) {}
     bool has_value() const noexcept { return ok_; }
     explicit operator bool() const noexcept { return ok_; }
     const Error& error() const& { return error_; }

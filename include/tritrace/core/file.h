@@ -2,13 +2,13 @@
 // Whole-file reads and atomic writes: outputs appear complete or not at all.
 #pragma once
 
+#include <tritrace/core/error.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <tritrace/core/error.h>
 
 namespace tritrace {
 

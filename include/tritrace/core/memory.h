@@ -42,7 +42,9 @@ struct LargeAllocator {
         ::new (static_cast<void*>(p)) U(static_cast<Args&&>(args)...);
     }
     template <typename U>
-    bool operator==(const LargeAllocator<U>&) const noexcept { return true; }
+    bool operator==(const LargeAllocator<U>&) const noexcept {
+        return true;
+    }
 };
 
 /// A vector of large, mostly trivially constructible data.

@@ -9,7 +9,8 @@ namespace tritrace {
 /// Measures elapsed wall-clock time from construction (or the last reset()).
 class Timer {
 public:
-    Timer() : start_(Clock::now()) {}
+    Timer()
+        : start_(Clock::now()) {}
     void reset() { start_ = Clock::now(); }
     /// Milliseconds since construction or reset().
     double elapsed_ms() const {

@@ -28,10 +28,10 @@ struct SeedKernel {
         T eval(const Vec3T<T>& p) const noexcept { return dot(n, p) - d; }
     };
     struct Record {
-        Plane plane;   ///< the triangle's plane; n == 0 for a degenerate triangle
-        Plane edge_u;  ///< edge (p2, p0): 1 at p1, so it gives u
-        Plane edge_v;  ///< edge (p0, p1): 1 at p2, so it gives v
-        Plane edge_w;  ///< edge (p1, p2): 1 at p0, so it gives 1 - u - v
+        Plane plane;  ///< the triangle's plane; n == 0 for a degenerate triangle
+        Plane edge_u; ///< edge (p2, p0): 1 at p1, so it gives u
+        Plane edge_v; ///< edge (p0, p1): 1 at p2, so it gives v
+        Plane edge_w; ///< edge (p1, p2): 1 at p0, so it gives 1 - u - v
     };
     struct RayData {};
 
@@ -40,7 +40,9 @@ struct SeedKernel {
         if (is_degenerate(p0, p1, p2))
             return r; // n == 0: every ray is "parallel" and misses
         const Vec3T<T> n = cross(p1 - p0, p2 - p0);
-        Record out{{n, dot(n, p0)}, edge_plane(p2, p0, p1, n), edge_plane(p0, p1, p2, n),
+        Record out{{n, dot(n, p0)},
+                   edge_plane(p2, p0, p1, n),
+                   edge_plane(p0, p1, p2, n),
                    edge_plane(p1, p2, p0, n)};
         // A sliver whose edge planes under- or overflow is as good as degenerate.
         if (!(out.edge_u.d == out.edge_u.d && out.edge_v.d == out.edge_v.d &&

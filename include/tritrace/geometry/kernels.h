@@ -2,12 +2,12 @@
 // The ray-triangle kernels by name, for code that picks one at run time.
 #pragma once
 
-#include <optional>
-#include <string_view>
-
 #include <tritrace/geometry/kernel_moller.h>
 #include <tritrace/geometry/kernel_seed.h>
 #include <tritrace/geometry/kernel_watertight.h>
+
+#include <optional>
+#include <string_view>
 
 namespace tritrace {
 
@@ -18,9 +18,12 @@ enum class KernelKind { Watertight, Moller, Seed };
 /// "watertight", "moller" or "seed".
 constexpr std::string_view to_string(KernelKind k) noexcept {
     switch (k) {
-    case KernelKind::Watertight: return "watertight";
-    case KernelKind::Moller: return "moller";
-    case KernelKind::Seed: return "seed";
+    case KernelKind::Watertight:
+        return "watertight";
+    case KernelKind::Moller:
+        return "moller";
+    case KernelKind::Seed:
+        return "seed";
     }
     return "?";
 }

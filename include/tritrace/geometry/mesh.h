@@ -2,13 +2,13 @@
 // TriangleMesh: indexed triangles, the geometry every accelerator and loader shares.
 #pragma once
 
+#include <tritrace/math/aabb.h>
+#include <tritrace/math/vec3.h>
+
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
-
-#include <tritrace/math/aabb.h>
-#include <tritrace/math/vec3.h>
 
 namespace tritrace {
 

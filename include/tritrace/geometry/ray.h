@@ -2,10 +2,10 @@
 // RayT<T>: origin, direction and the parametric interval [t_min, t_max] searched along it.
 #pragma once
 
+#include <tritrace/math/vec3.h>
+
 #include <cmath>
 #include <limits>
-
-#include <tritrace/math/vec3.h>
 
 namespace tritrace {
 
@@ -29,7 +29,8 @@ static_assert(sizeof(Ray) == 32, "Ray must match the .rays record");
 /// miss for an invalid ray; they run this check first, so such rays cost almost nothing.
 template <typename T>
 bool is_valid(const RayT<T>& r) noexcept {
-    return is_finite(r.org) && is_finite(r.dir) && !(r.dir.x == 0 && r.dir.y == 0 && r.dir.z == 0) &&
+    return is_finite(r.org) && is_finite(r.dir) &&
+           !(r.dir.x == 0 && r.dir.y == 0 && r.dir.z == 0) &&
            r.t_min <= r.t_max; // false when either is NaN
 }
 

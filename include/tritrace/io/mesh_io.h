@@ -2,11 +2,11 @@
 // Mesh loaders: Wavefront OBJ and PLY into a TriangleMesh, with errors naming file and line.
 #pragma once
 
-#include <string>
-#include <string_view>
-
 #include <tritrace/core/error.h>
 #include <tritrace/geometry/mesh.h>
+
+#include <string>
+#include <string_view>
 
 namespace tritrace {
 

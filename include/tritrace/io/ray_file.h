@@ -2,14 +2,14 @@
 // The binary .rays and .hits batch formats (docs/formats.md).
 #pragma once
 
+#include <tritrace/core/error.h>
+#include <tritrace/geometry/hit.h>
+#include <tritrace/geometry/ray.h>
+
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <tritrace/core/error.h>
-#include <tritrace/geometry/hit.h>
-#include <tritrace/geometry/ray.h>
 
 namespace tritrace {
 

@@ -2,9 +2,9 @@
 // Aabb: an axis-aligned box; the empty box has lo = +inf and hi = -inf.
 #pragma once
 
-#include <limits>
-
 #include <tritrace/math/vec3.h>
+
+#include <limits>
 
 namespace tritrace {
 

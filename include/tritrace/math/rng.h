@@ -9,7 +9,8 @@ namespace tritrace {
 /// Deterministic: the same (seed, stream) always gives the same sequence on every platform.
 class Pcg32 {
 public:
-    explicit Pcg32(std::uint64_t seed = 0x853c49e6748fea9bull, std::uint64_t stream = 0xda3e39cb94b95bdbull) {
+    explicit Pcg32(std::uint64_t seed = 0x853c49e6748fea9bull,
+                   std::uint64_t stream = 0xda3e39cb94b95bdbull) {
         inc_ = (stream << 1u) | 1u;
         next_u32();
         state_ += seed;

@@ -14,9 +14,15 @@ struct Vec3T {
     T x = 0, y = 0, z = 0;
 
     constexpr Vec3T() = default;
-    constexpr Vec3T(T x_, T y_, T z_) : x(x_), y(y_), z(z_) {}
+    constexpr Vec3T(T x_, T y_, T z_)
+        : x(x_)
+        , y(y_)
+        , z(z_) {}
     template <typename U>
-    constexpr explicit Vec3T(const Vec3T<U>& o) : x(T(o.x)), y(T(o.y)), z(T(o.z)) {}
+    constexpr explicit Vec3T(const Vec3T<U>& o)
+        : x(T(o.x))
+        , y(T(o.y))
+        , z(T(o.z)) {}
 
     constexpr T operator[](std::size_t i) const { return i == 0 ? x : (i == 1 ? y : z); }
     constexpr T& operator[](std::size_t i) { return i == 0 ? x : (i == 1 ? y : z); }

@@ -37,8 +37,12 @@ public:
     int height() const noexcept { return desc_.height; }
 
     Ray generate_ray(int x, int y, float sx = 0.5f, float sy = 0.5f) const noexcept {
-        const float px = (2.0f * (static_cast<float>(x) + sx) / static_cast<float>(desc_.width) - 1.0f) * half_w_;
-        const float py = (1.0f - 2.0f * (static_cast<float>(y) + sy) / static_cast<float>(desc_.height)) * half_h_;
+        const float px =
+            (2.0f * (static_cast<float>(x) + sx) / static_cast<float>(desc_.width) - 1.0f) *
+            half_w_;
+        const float py =
+            (1.0f - 2.0f * (static_cast<float>(y) + sy) / static_cast<float>(desc_.height)) *
+            half_h_;
         Ray r;
         r.org = desc_.eye;
         r.dir = forward_ + right_ * px + up_ * py;

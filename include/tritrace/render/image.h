@@ -2,11 +2,11 @@
 // Image: linear RGB float pixels, and writers for PNG, PPM and PFM.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <tritrace/core/error.h>
 #include <tritrace/math/vec3.h>
+
+#include <string>
+#include <vector>
 
 namespace tritrace {
 
@@ -17,7 +17,10 @@ struct Image {
     std::vector<Vec3> pixels;
 
     Image() = default;
-    Image(int w, int h) : width(w), height(h), pixels(static_cast<std::size_t>(w) * h) {}
+    Image(int w, int h)
+        : width(w)
+        , height(h)
+        , pixels(static_cast<std::size_t>(w) * h) {}
     Vec3& at(int x, int y) { return pixels[static_cast<std::size_t>(y) * width + x]; }
     const Vec3& at(int x, int y) const { return pixels[static_cast<std::size_t>(y) * width + x]; }
 };

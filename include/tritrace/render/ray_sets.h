@@ -2,13 +2,13 @@
 // Benchmark ray sets: primary rays from a camera, and the diffuse and shadow rays that follow.
 #pragma once
 
+#include <tritrace/render/camera.h>
+#include <tritrace/scene/scene.h>
+
 #include <cstdint>
 #include <optional>
 #include <string_view>
 #include <vector>
-
-#include <tritrace/render/camera.h>
-#include <tritrace/scene/scene.h>
 
 namespace tritrace {
 

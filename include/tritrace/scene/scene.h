@@ -2,16 +2,16 @@
 // Scene: a mesh plus the accelerator built over it; what every tool traces against.
 #pragma once
 
+#include <tritrace/geometry/hit.h>
+#include <tritrace/geometry/kernels.h>
+#include <tritrace/geometry/mesh.h>
+#include <tritrace/geometry/ray.h>
+
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string_view>
-
-#include <tritrace/geometry/hit.h>
-#include <tritrace/geometry/kernels.h>
-#include <tritrace/geometry/mesh.h>
-#include <tritrace/geometry/ray.h>
 
 namespace tritrace {
 
@@ -78,8 +78,7 @@ public:
 
     /// Batch queries, multi-threaded with work split dynamically; hits[i] answers rays[i].
     /// Throws std::invalid_argument when the spans differ in size.
-    void intersect(std::span<const Ray> rays, std::span<Hit> hits,
-                   Query q = Query::Closest) const;
+    void intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q = Query::Closest) const;
     /// occluded[i] = 1 when rays[i] is blocked, else 0.
     void occluded(std::span<const Ray> rays, std::span<std::uint8_t> occluded) const;
 
