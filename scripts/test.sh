@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole test suite: installs what is missing, then
+# The whole test suite: installs what is missing, checks formatting, then
 #   1. g++ Release (warnings are errors): every test, on the fastest SIMD path this CPU has;
 #   2. the same binaries forced onto the portable scalar path (TT_SIMD=scalar), as on a CPU
 #      without AVX;
@@ -8,6 +8,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 jobs=$(nproc)
+
+# 0. formatting (.clang-format), before spending time on builds
+git ls-files '*.cpp' '*.h' | xargs clang-format --dry-run -Werror
 
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTT_WERROR=ON
 cmake --build build

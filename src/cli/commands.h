@@ -25,11 +25,16 @@ struct AccelArgs {
     unsigned threads = 0; ///< 0 = all hardware threads
 };
 
-struct RenderArgs {
-    std::string scene, output;
+/// The camera options shared by `render` and `rays`; unset ones are framed from the scene.
+struct CameraArgs {
     int width = 512, height = 512;
     std::optional<Vec3> eye, target, up;
     float fov = 45.0f;
+};
+
+struct RenderArgs {
+    std::string scene, output;
+    CameraArgs camera;
     bool quiet = false;
     AccelArgs accel;
 };
@@ -44,10 +49,9 @@ struct TraceArgs {
 struct RaysArgs {
     std::string scene, output;
     std::string kind = "primary";
-    int width = 1024, height = 1024;
+    CameraArgs camera{1024, 1024, {}, {}, {}, 45.0f};
     std::uint64_t seed = 1;
-    std::optional<Vec3> eye, target, up, light;
-    float fov = 45.0f;
+    std::optional<Vec3> light;
     AccelArgs accel;
 };
 

@@ -64,23 +64,27 @@ void add_accel_options(CLI::App& app, AccelArgs& a) {
         ->capture_default_str();
 }
 
+void add_camera_options(CLI::App& app, CameraArgs& c, const char* what) {
+    app.add_option("--width", c.width, std::string(what) + " width in pixels")
+        ->check(CLI::Range(1, 65536))
+        ->capture_default_str();
+    app.add_option("--height", c.height, std::string(what) + " height in pixels")
+        ->check(CLI::Range(1, 65536))
+        ->capture_default_str();
+    add_vec3_option(app, "--eye", c.eye, "Camera position (default: framed from the scene bounds)");
+    add_vec3_option(app, "--target", c.target, "Point the camera looks at (default: scene centre)");
+    add_vec3_option(app, "--up", c.up, "Up direction (default: 0,1,0)");
+    app.add_option("--fov", c.fov, "Vertical field of view in degrees")
+        ->check(CLI::Range(0.01f, 179.9f))
+        ->capture_default_str();
+}
+
 } // namespace
 
 void add_render_options(CLI::App& app, RenderArgs& a) {
     app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
     app.add_option("-o,--output", a.output, "Output image (.png, .ppm or .pfm)")->required();
-    app.add_option("--width", a.width, "Image width in pixels")
-        ->check(CLI::Range(1, 65536))
-        ->capture_default_str();
-    app.add_option("--height", a.height, "Image height in pixels")
-        ->check(CLI::Range(1, 65536))
-        ->capture_default_str();
-    add_vec3_option(app, "--eye", a.eye, "Camera position (default: framed from the scene bounds)");
-    add_vec3_option(app, "--target", a.target, "Point the camera looks at (default: scene centre)");
-    add_vec3_option(app, "--up", a.up, "Up direction (default: 0,1,0)");
-    app.add_option("--fov", a.fov, "Vertical field of view in degrees")
-        ->check(CLI::Range(0.01f, 179.9f))
-        ->capture_default_str();
+    add_camera_options(app, a.camera, "Image");
     app.add_flag("-q,--quiet", a.quiet, "No progress output");
     add_accel_options(app, a.accel);
 }
@@ -110,21 +114,10 @@ void add_rays_options(CLI::App& app, RaysArgs& a) {
            "hit; shadow: from each primary hit to a point light")
         ->check(CLI::IsMember({"primary", "diffuse", "shadow"}))
         ->capture_default_str();
-    app.add_option("--width", a.width, "Camera width in pixels")
-        ->check(CLI::Range(1, 65536))
-        ->capture_default_str();
-    app.add_option("--height", a.height, "Camera height in pixels")
-        ->check(CLI::Range(1, 65536))
-        ->capture_default_str();
+    add_camera_options(app, a.camera, "Camera");
     app.add_option("--seed", a.seed, "Seed for diffuse directions")->capture_default_str();
-    add_vec3_option(app, "--eye", a.eye, "Camera position (default: framed from the scene bounds)");
-    add_vec3_option(app, "--target", a.target, "Point the camera looks at (default: scene centre)");
-    add_vec3_option(app, "--up", a.up, "Up direction (default: 0,1,0)");
     add_vec3_option(app, "--light", a.light,
                     "Point light for shadow rays (default: above the scene)");
-    app.add_option("--fov", a.fov, "Vertical field of view in degrees")
-        ->check(CLI::Range(0.01f, 179.9f))
-        ->capture_default_str();
     add_accel_options(app, a.accel);
 }
 

@@ -17,20 +17,9 @@ int run_rays(const RaysArgs& a) {
     if (!loaded)
         return report(loaded.error());
     const Scene& scene = *loaded->scene;
-    CameraDesc desc = Camera::frame(scene.mesh().bounds(), a.width, a.height, a.fov);
-    if (a.eye)
-        desc.eye = *a.eye;
-    if (a.target)
-        desc.target = *a.target;
-    if (a.up)
-        desc.up = *a.up;
-    std::optional<Camera> camera;
-    try {
-        camera.emplace(desc);
-    } catch (const std::invalid_argument& e) {
-        fmt::print(stderr, "tritrace: error: {}\n", e.what());
+    const std::optional<Camera> camera = make_camera(scene, a.camera);
+    if (!camera)
         return kExitUsage;
-    }
     const RaySetKind kind = parse_ray_set_kind(a.kind).value_or(RaySetKind::Primary);
     std::vector<Ray> rays = make_primary_rays(*camera);
     if (kind != RaySetKind::Primary)

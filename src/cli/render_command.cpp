@@ -29,20 +29,9 @@ int run_render(const RenderArgs& a) {
         return report(loaded.error());
     const Scene& scene = *loaded->scene;
 
-    CameraDesc desc = Camera::frame(scene.mesh().bounds(), a.width, a.height, a.fov);
-    if (a.eye)
-        desc.eye = *a.eye;
-    if (a.target)
-        desc.target = *a.target;
-    if (a.up)
-        desc.up = *a.up;
-    std::optional<Camera> camera;
-    try {
-        camera.emplace(desc);
-    } catch (const std::invalid_argument& e) {
-        fmt::print(stderr, "tritrace: error: {}\n", e.what());
+    const std::optional<Camera> camera = make_camera(scene, a.camera);
+    if (!camera)
         return kExitUsage;
-    }
 
     const bool show_progress = !a.quiet && ::isatty(STDERR_FILENO);
     HeadlightOptions opt;
@@ -66,10 +55,10 @@ int run_render(const RenderArgs& a) {
     }
     if (auto w = write_image(a.output, image); !w)
         return report(w.error());
-    const double rays = double(a.width) * a.height;
+    const double rays = double(a.camera.width) * a.camera.height;
     const nlohmann::json report_line = {{"triangles", scene.mesh().triangle_count()},
-                                        {"width", a.width},
-                                        {"height", a.height},
+                                        {"width", a.camera.width},
+                                        {"height", a.camera.height},
                                         {"load_ms", loaded->load_ms},
                                         {"build_ms", scene.build_ms()},
                                         {"render_ms", render_ms},

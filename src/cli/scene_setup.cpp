@@ -6,6 +6,8 @@
 #include <tritrace/core/timer.h>
 #include <tritrace/io/mesh_io.h>
 
+#include <fmt/core.h>
+
 namespace tritrace::cli {
 
 Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel) {
@@ -21,6 +23,22 @@ Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel
     with_thread_limit(accel.threads,
                       [&] { out.scene = std::make_unique<Scene>(std::move(*mesh), opt); });
     return out;
+}
+
+std::optional<Camera> make_camera(const Scene& scene, const CameraArgs& a) {
+    CameraDesc desc = Camera::frame(scene.mesh().bounds(), a.width, a.height, a.fov);
+    if (a.eye)
+        desc.eye = *a.eye;
+    if (a.target)
+        desc.target = *a.target;
+    if (a.up)
+        desc.up = *a.up;
+    try {
+        return Camera(desc);
+    } catch (const std::invalid_argument& e) {
+        fmt::print(stderr, "tritrace: error: {}\n", e.what());
+        return std::nullopt;
+    }
 }
 
 } // namespace tritrace::cli

@@ -4,6 +4,7 @@
 
 #include "commands.h"
 
+#include <tritrace/render/camera.h>
 #include <tritrace/scene/scene.h>
 
 #include <memory>
@@ -17,5 +18,10 @@ struct LoadedScene {
 
 /// Loads the mesh (errors name file and line) and builds the accelerator.
 Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel);
+
+/// The camera the options describe, framed from the scene where they leave it open. On an
+/// unusable camera (eye == target, up along the view, ...) prints the error and returns nullopt:
+/// the caller exits with kExitUsage.
+std::optional<Camera> make_camera(const Scene& scene, const CameraArgs& args);
 
 } // namespace tritrace::cli

@@ -25,10 +25,9 @@ bool render_headlight(const Scene& scene, const Camera& camera, Image& image,
                 stop = true;
                 return;
             }
-            for (int x = 0; x < w; ++x) {
+            for (int x = 0; x < w; ++x)
                 rays[x] = camera.generate_ray(x, static_cast<int>(y));
-                hits[x] = scene.intersect(rays[x]);
-            }
+            scene.intersect(rays, hits); // a row is coherent: the batch path traces it in packets
             for (int x = 0; x < w; ++x) {
                 Vec3 c = opt.background;
                 if (hits[x].found()) {
