@@ -61,7 +61,7 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
     auto bytes = read_file(path);
     if (!bytes)
         return bytes.error();
-    const std::vector<char>& b = *bytes;
+    const LargeVector<char>& b = *bytes;
     FileHeader h;
     if (b.size() < sizeof h)
         return Error{path, 0, 0, "too short for a BVH file"};

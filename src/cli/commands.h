@@ -23,6 +23,7 @@ struct AccelArgs {
     std::string accel = "bvh";
     std::string kernel = "watertight";
     unsigned threads = 0; ///< 0 = all hardware threads
+    std::string bvh_cache; ///< --bvh-cache FILE
 };
 
 /// The camera options shared by `render` and `rays`; unset ones are framed from the scene.

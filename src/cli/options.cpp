@@ -62,6 +62,10 @@ void add_accel_options(CLI::App& app, AccelArgs& a) {
     app.add_option("--threads", a.threads, "Worker threads (0 = all hardware threads)")
         ->check(CLI::Range(0u, 4096u))
         ->capture_default_str();
+    app.add_option("--bvh-cache", a.bvh_cache,
+                   "Load the BVH from FILE if it was built for this scene, else build and save it "
+                   "there")
+        ->type_name("FILE");
 }
 
 void add_camera_options(CLI::App& app, CameraArgs& c, const char* what) {

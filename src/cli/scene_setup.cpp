@@ -14,6 +14,7 @@ Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel
     SceneOptions opt;
     opt.accel = parse_accel_kind(accel.accel).value_or(AccelKind::Bvh);
     opt.kernel = parse_kernel_kind(accel.kernel).value_or(KernelKind::Watertight);
+    opt.bvh_cache = accel.bvh_cache;
     Timer timer;
     auto mesh = load_mesh(path);
     if (!mesh)
@@ -22,6 +23,14 @@ Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel
     out.load_ms = timer.elapsed_ms();
     with_thread_limit(accel.threads,
                       [&] { out.scene = std::make_unique<Scene>(std::move(*mesh), opt); });
+    if (!opt.bvh_cache.empty()) {
+        const std::string& status = out.scene->bvh_cache_status();
+        if (status.empty())
+            fmt::print(stderr, "tritrace: warning: --bvh-cache applies to --accel bvh with the "
+                               "watertight kernel only; ignored\n");
+        else
+            fmt::print(stderr, "tritrace: BVH cache {}: {}\n", opt.bvh_cache, status);
+    }
     return out;
 }
 

@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -18,7 +19,7 @@ Error errno_error(const std::string& path, const char* what) {
 }
 } // namespace
 
-Expected<std::vector<char>> read_file(const std::string& path, std::size_t max_bytes) {
+Expected<LargeVector<char>> read_file(const std::string& path, std::size_t max_bytes) {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0)
         return errno_error(path, "cannot open");
@@ -38,11 +39,23 @@ Expected<std::vector<char>> read_file(const std::string& path, std::size_t max_b
                      "file is " + std::to_string(st.st_size) + " bytes, over the limit of " +
                          std::to_string(max_bytes)};
     }
-    std::vector<char> data;
-    data.reserve(static_cast<std::size_t>(st.st_size) + 1);
-    char buf[1 << 16];
+    // Read straight into a buffer of the file's size (then keep going in case it grew).
+    LargeVector<char> data(static_cast<std::size_t>(st.st_size)); // not cleared, huge pages
+    std::size_t size = 0;
     for (;;) {
-        const ssize_t n = ::read(fd, buf, sizeof buf);
+        if (size == data.size()) {
+            if (data.size() >= max_bytes) {
+                char probe;
+                const ssize_t more = ::read(fd, &probe, 1);
+                if (more == 0)
+                    break;
+                ::close(fd);
+                return Error{path, 0, 0,
+                             "file is over the limit of " + std::to_string(max_bytes) + " bytes"};
+            }
+            data.resize(std::min(max_bytes, std::max<std::size_t>(2 * data.size(), 1 << 16)));
+        }
+        const ssize_t n = ::read(fd, data.data() + size, data.size() - size);
         if (n < 0) {
             if (errno == EINTR)
                 continue;
@@ -52,13 +65,9 @@ Expected<std::vector<char>> read_file(const std::string& path, std::size_t max_b
         }
         if (n == 0)
             break;
-        if (data.size() + static_cast<std::size_t>(n) > max_bytes) {
-            ::close(fd);
-            return Error{path, 0, 0,
-                         "file is over the limit of " + std::to_string(max_bytes) + " bytes"};
-        }
-        data.insert(data.end(), buf, buf + n);
+        size += static_cast<std::size_t>(n);
     }
+    data.resize(size);
     ::close(fd);
     return data;
 }

@@ -29,8 +29,8 @@ private:
 /// The BVH with its built-in SIMD watertight test.
 class BvhAccel final : public Accelerator {
 public:
-    explicit BvhAccel(const TriangleMesh& mesh)
-        : bvh_(Bvh::build(mesh)) {}
+    explicit BvhAccel(Bvh bvh)
+        : bvh_(std::move(bvh)) {}
     Hit intersect(const Ray& ray, Query q) const noexcept override {
         return bvh_.intersect(ray, q);
     }
@@ -38,6 +38,7 @@ public:
         bvh_.intersect(rays, hits, q);
     }
     std::size_t memory_bytes() const noexcept override { return bvh_.memory_bytes(); }
+    const Bvh& bvh() const noexcept { return bvh_; }
 
 private:
     Bvh bvh_;
@@ -100,7 +101,25 @@ std::unique_ptr<Accelerator> make_accelerator(const TriangleMesh& mesh,
     case KernelKind::Watertight:
         break;
     }
-    return std::make_unique<BvhAccel>(mesh);
+    if (options.bvh_cache.empty())
+        return std::make_unique<BvhAccel>(Bvh::build(mesh));
+    auto cached = Bvh::load(options.bvh_cache, mesh);
+    if (cached) {
+        auto accel = std::make_unique<BvhAccel>(std::move(*cached));
+        accel->cache_status = "loaded";
+        return accel;
+    }
+    auto accel = std::make_unique<BvhAccel>(Bvh::build(mesh));
+    // A missing cache is the normal first run; anything else is worth reporting.
+    const bool missing = cached.error().message.rfind("cannot open", 0) == 0;
+    const auto saved = static_cast<const BvhAccel&>(*accel).bvh().save(options.bvh_cache);
+    if (!saved)
+        accel->cache_status = "built; not saved: " + saved.error().to_string();
+    else if (missing)
+        accel->cache_status = "built and saved";
+    else
+        accel->cache_status = "built and saved; not loaded: " + cached.error().to_string();
+    return accel;
 }
 
 } // namespace tritrace::detail

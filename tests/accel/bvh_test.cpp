@@ -429,3 +429,32 @@ TEST(Bvh, BatchPacketsMatchSingleRaysOnCoherentRays) {
 
 } // namespace
 } // namespace tritrace
+
+namespace tritrace {
+namespace {
+
+TEST(Scene, BvhCacheIsBuiltThenLoadedAndNeverUsedForAnotherMesh) {
+    const std::string path = TT_BINARY_DIR "/scene_cache_test.bvh";
+    std::filesystem::remove(path);
+    SceneOptions opt;
+    opt.bvh_cache = path;
+    const TriangleMesh mesh = test::make_random_triangles(51, 800);
+    const Scene built(mesh, opt);
+    EXPECT_EQ(built.bvh_cache_status(), "built and saved");
+    const Scene loaded(mesh, opt);
+    EXPECT_EQ(loaded.bvh_cache_status(), "loaded");
+    for (const Ray& r : test::make_random_rays(52, 500))
+        expect_same_hit(loaded.intersect(r), built.intersect(r), 0);
+    const Scene other(test::make_random_triangles(53, 800), opt);
+    EXPECT_NE(other.bvh_cache_status().find("another mesh"), std::string::npos)
+        << other.bvh_cache_status();
+    SceneOptions unwritable = opt;
+    unwritable.bvh_cache = TT_BINARY_DIR "/no/such/dir/x.bvh";
+    const Scene fallback(mesh, unwritable);
+    EXPECT_NE(fallback.bvh_cache_status().find("not saved"), std::string::npos);
+    EXPECT_EQ(fallback.intersect(test::make_random_rays(54, 1)[0]).prim,
+              built.intersect(test::make_random_rays(54, 1)[0]).prim);
+}
+
+} // namespace
+} // namespace tritrace

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <tritrace/core/error.h>
+#include <tritrace/core/memory.h>
 
 #include <cstddef>
 #include <cstdint>
@@ -14,7 +15,7 @@ namespace tritrace {
 
 /// Reads a whole file. Errors (missing, unreadable, a directory, larger than `max_bytes`) name
 /// the path.
-Expected<std::vector<char>> read_file(const std::string& path,
+Expected<LargeVector<char>> read_file(const std::string& path,
                                       std::size_t max_bytes = std::size_t(1) << 40);
 
 /// Writes `bytes` to a temporary file beside `path`, flushes it to disk and renames it over

@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 
 namespace tritrace {
@@ -32,6 +33,9 @@ constexpr std::optional<AccelKind> parse_accel_kind(std::string_view s) noexcept
 struct SceneOptions {
     AccelKind accel = AccelKind::Bvh;
     KernelKind kernel = KernelKind::Watertight;
+    /// With the BVH: a file to load the built BVH from when it matches this mesh (Bvh::load
+    /// checks version and mesh hash), or else to build and save it to (atomically). Empty: build.
+    std::string bvh_cache;
 };
 
 namespace detail {
@@ -47,6 +51,7 @@ public:
     }
     /// Bytes of the structure: nodes, triangle records and indices (not the mesh itself).
     virtual std::size_t memory_bytes() const noexcept = 0;
+    std::string cache_status; ///< see Scene::bvh_cache_status()
 };
 } // namespace detail
 
@@ -66,6 +71,9 @@ public:
     /// Wall-clock milliseconds the accelerator took to build.
     double build_ms() const noexcept { return build_ms_; }
     std::size_t accel_memory_bytes() const noexcept { return accel_->memory_bytes(); }
+    /// What happened to SceneOptions::bvh_cache: "", "loaded", "built and saved", or
+    /// "built; not loaded: ..." / "built; not saved: ..." with the reason.
+    const std::string& bvh_cache_status() const noexcept { return accel_->cache_status; }
 
     /// Closest hit in [t_min, t_max] (Query::Closest), or any hit there (Query::AnyHit).
     Hit intersect(const Ray& ray, Query q = Query::Closest) const noexcept {
