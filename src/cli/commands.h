@@ -22,7 +22,7 @@ inline constexpr int kExitInterrupted = 130;
 struct AccelArgs {
     std::string accel = "bvh";
     std::string kernel = "watertight";
-    unsigned threads = 0; ///< 0 = all hardware threads
+    unsigned threads = 0;  ///< 0 = all hardware threads
     std::string bvh_cache; ///< --bvh-cache FILE
 };
 

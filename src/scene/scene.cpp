@@ -6,6 +6,7 @@
 #include <tritrace/core/timer.h>
 #include <tritrace/scene/scene.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace tritrace {
@@ -40,8 +41,13 @@ void Scene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> occluded
     if (rays.size() != occluded.size())
         throw std::invalid_argument("Scene::occluded: rays and occluded differ in size");
     parallel_for(rays.size(), kBatchGrain, [&](std::size_t b, std::size_t e) {
-        for (std::size_t i = b; i < e; ++i)
-            occluded[i] = accel_->intersect(rays[i], Query::AnyHit).found() ? 1 : 0;
+        Hit hits[kBatchGrain]; // chunks are at most kBatchGrain rays
+        for (std::size_t c = b; c < e; c += kBatchGrain) {
+            const std::size_t n = std::min(e - c, kBatchGrain);
+            accel_->intersect(rays.subspan(c, n), std::span<Hit>(hits, n), Query::AnyHit);
+            for (std::size_t i = 0; i < n; ++i)
+                occluded[c + i] = hits[i].found() ? 1 : 0;
+        }
     });
 }
 
