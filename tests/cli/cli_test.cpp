@@ -234,3 +234,26 @@ TEST(Cli, RenderMatchesGoldenImage) {
 
 } // namespace
 } // namespace tritrace
+
+namespace tritrace {
+namespace {
+
+TEST(Cli, BvhCacheIsWrittenThenReused) {
+    const std::string scene = kSrc + "/examples/bunny.obj";
+    const std::string cache = kOut + "/bunny.bvh";
+    std::filesystem::remove(cache);
+    ASSERT_EQ(run("rays " + scene + " -o " + kOut + "/cache.rays --width 32 --height 32").code, 0);
+    const std::string trace = "trace " + scene + " " + kOut + "/cache.rays -o " + kOut +
+                              "/cache.hits --bvh-cache " + cache;
+    const CliRun first = run(trace);
+    ASSERT_EQ(first.code, 0) << first.err;
+    EXPECT_NE(first.err.find("built and saved"), std::string::npos) << first.err;
+    EXPECT_TRUE(std::filesystem::exists(cache));
+    const CliRun second = run(trace);
+    ASSERT_EQ(second.code, 0) << second.err;
+    EXPECT_NE(second.err.find("loaded"), std::string::npos) << second.err;
+    EXPECT_EQ(last_json_line(first.out)["hits"], last_json_line(second.out)["hits"]);
+}
+
+} // namespace
+} // namespace tritrace
