@@ -3,7 +3,9 @@
 #   1. g++ Release (warnings are errors): every test, on the fastest SIMD path this CPU has;
 #   2. the same binaries forced onto the portable scalar path (TT_SIMD=scalar), as on a CPU
 #      without AVX;
-#   3. clang++ Debug with assertions, AddressSanitizer and UndefinedBehaviorSanitizer.
+#   3. clang++ Debug with assertions, AddressSanitizer and UndefinedBehaviorSanitizer;
+#   4. the concurrency test under ThreadSanitizer;
+#   5. every libFuzzer target for a short, bounded time (tools/fuzz.sh; longer runs by hand).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
@@ -22,3 +24,10 @@ CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DTT_WERR
 cmake --build build-asan
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
+
+CXX=clang++ cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTT_SANITIZE=thread \
+  -DTT_BUILD_BENCH=OFF
+cmake --build build-tsan --target robustness_test
+TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/robustness_test --gtest_filter='Concurrency*'
+
+tools/fuzz.sh "${TT_FUZZ_SECONDS:-20}"

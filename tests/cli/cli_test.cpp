@@ -10,6 +10,9 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -253,6 +256,60 @@ TEST(Cli, BvhCacheIsWrittenThenReused) {
     ASSERT_EQ(second.code, 0) << second.err;
     EXPECT_NE(second.err.find("loaded"), std::string::npos) << second.err;
     EXPECT_EQ(last_json_line(first.out)["hits"], last_json_line(second.out)["hits"]);
+}
+
+} // namespace
+} // namespace tritrace
+
+namespace tritrace {
+namespace {
+
+/// Starts `tritrace ARGS...`, sends `sig` after `delay_ms`, returns the wait status.
+int run_and_signal(const std::vector<std::string>& args, int sig, int delay_ms) {
+    std::vector<char*> argv{const_cast<char*>(kCli.c_str())};
+    for (const std::string& a : args)
+        argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+    pid_t pid;
+    if (posix_spawn(&pid, kCli.c_str(), &fa, nullptr, argv.data(), environ) != 0)
+        return -1;
+    posix_spawn_file_actions_destroy(&fa);
+    usleep(static_cast<useconds_t>(delay_ms) * 1000);
+    kill(pid, sig);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    return status;
+}
+
+std::string slurp(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), {}};
+}
+
+TEST(Cli, KilledOrInterruptedRenderLeavesOldOutputIntact) {
+    // The brute-force oracle makes a 512x512 render take seconds, so the signal lands midway.
+    const std::string dir = kOut + "/signals";
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    const std::string out = dir + "/keep.png";
+    const std::vector<std::string> args{"render", kSrc + "/examples/bunny.obj", "-o", out,
+                                        "--accel", "brute", "--width", "512", "--height", "512"};
+    write_text(out, "precious");
+    const int killed = run_and_signal(args, SIGKILL, 300);
+    EXPECT_TRUE(WIFSIGNALED(killed));
+    EXPECT_EQ(slurp(out), "precious");
+    const int interrupted = run_and_signal(args, SIGINT, 300);
+    ASSERT_TRUE(WIFEXITED(interrupted));
+    EXPECT_EQ(WEXITSTATUS(interrupted), 130);
+    EXPECT_EQ(slurp(out), "precious");
+    std::size_t files = 0;
+    for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir))
+        ++files;
+    EXPECT_EQ(files, 1u) << "no temporary file may be left behind";
 }
 
 } // namespace
