@@ -22,8 +22,11 @@ inline constexpr int kExitInterrupted = 130;
 struct AccelArgs {
     std::string accel = "bvh";
     std::string kernel = "watertight";
-    unsigned threads = 0;  ///< 0 = all hardware threads
-    std::string bvh_cache; ///< --bvh-cache FILE
+    unsigned threads = 0;             ///< 0 = all hardware threads
+    std::string bvh_cache;            ///< --bvh-cache FILE
+    std::size_t max_input_mb = 16384; ///< --max-input-mb: larger scene or ray files are refused
+
+    std::size_t max_input_bytes() const { return max_input_mb << 20; }
 };
 
 /// The camera options shared by `render` and `rays`; unset ones are framed from the scene.
@@ -59,6 +62,7 @@ struct RaysArgs {
 struct InfoArgs {
     std::string scene;
     bool json = false;
+    std::size_t max_input_mb = 16384;
 };
 
 void add_render_options(CLI::App& app, RenderArgs& args);

@@ -12,7 +12,7 @@ namespace tritrace::cli {
 
 int run_info(const InfoArgs& a) {
     Timer timer;
-    auto mesh = load_mesh(a.scene);
+    auto mesh = load_mesh(a.scene, LoadLimits{a.max_input_mb << 20});
     if (!mesh)
         return report(mesh.error());
     const double load_ms = timer.elapsed_ms();

@@ -52,6 +52,13 @@ void add_vec3_option(CLI::App& app, const std::string& name, std::optional<Vec3>
         ->type_name("X,Y,Z");
 }
 
+void add_max_input_option(CLI::App& app, std::size_t& mb) {
+    app.add_option("--max-input-mb", mb,
+                   "Refuse scene and ray files larger than this many MiB (before reading them)")
+        ->check(CLI::Range(std::size_t(1), std::size_t(1) << 24))
+        ->capture_default_str();
+}
+
 void add_accel_options(CLI::App& app, AccelArgs& a) {
     app.add_option("--accel", a.accel, "Acceleration structure: bvh or brute (the oracle)")
         ->check(CLI::IsMember({"bvh", "brute"}))
@@ -66,6 +73,7 @@ void add_accel_options(CLI::App& app, AccelArgs& a) {
                    "Load the BVH from FILE if it was built for this scene, else build and save it "
                    "there")
         ->type_name("FILE");
+    add_max_input_option(app, a.max_input_mb);
 }
 
 void add_camera_options(CLI::App& app, CameraArgs& c, const char* what) {
@@ -107,6 +115,7 @@ void add_trace_options(CLI::App& app, TraceArgs& a) {
 void add_info_options(CLI::App& app, InfoArgs& a) {
     app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
     app.add_flag("--json", a.json, "Print one JSON object instead of text");
+    add_max_input_option(app, a.max_input_mb);
 }
 
 void add_rays_options(CLI::App& app, RaysArgs& a) {

@@ -16,7 +16,7 @@ Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel
     opt.kernel = parse_kernel_kind(accel.kernel).value_or(KernelKind::Watertight);
     opt.bvh_cache = accel.bvh_cache;
     Timer timer;
-    auto mesh = load_mesh(path);
+    auto mesh = load_mesh(path, LoadLimits{accel.max_input_bytes()});
     if (!mesh)
         return mesh.error();
     LoadedScene out;

@@ -16,7 +16,7 @@
 namespace tritrace::cli {
 
 int run_trace(const TraceArgs& a) {
-    auto rays = read_rays(a.rays);
+    auto rays = read_rays(a.rays, a.accel.max_input_bytes());
     if (!rays)
         return report(rays.error());
     auto loaded = load_scene(a.scene, a.accel);

@@ -75,8 +75,9 @@ Expected<void> write_records(const std::string& path, std::span<const Record> re
 
 template <typename Record>
 Expected<std::vector<Record>> read_records(const std::string& path, std::string_view magic,
-                                           const char* what) {
-    auto bytes = read_file(path);
+                                           const char* what,
+                                           std::size_t max_bytes = std::size_t(16) << 30) {
+    auto bytes = read_file(path, max_bytes);
     if (!bytes)
         return bytes.error();
     return parse_records<Record>(std::string_view(bytes->data(), bytes->size()), path, magic, what);
@@ -87,8 +88,8 @@ Expected<std::vector<Record>> read_records(const std::string& path, std::string_
 Expected<std::vector<Ray>> parse_rays(std::string_view bytes, const std::string& path) {
     return parse_records<Ray>(bytes, path, "TTRAYS01", "ray");
 }
-Expected<std::vector<Ray>> read_rays(const std::string& path) {
-    return read_records<Ray>(path, "TTRAYS01", "ray");
+Expected<std::vector<Ray>> read_rays(const std::string& path, std::size_t max_bytes) {
+    return read_records<Ray>(path, "TTRAYS01", "ray", max_bytes);
 }
 Expected<void> write_rays(const std::string& path, std::span<const Ray> rays) {
     return write_records(path, rays, "TTRAYS01");

@@ -8,9 +8,9 @@
 #include <tritrace/io/ray_file.h>
 #include <tritrace/render/image.h>
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -102,6 +102,13 @@ TEST(Cli, InputErrorsNameTheFileAndLine) {
     EXPECT_EQ(rays.code, 1);
     EXPECT_NE(rays.err.find("bad.rays"), std::string::npos) << rays.err;
     EXPECT_FALSE(std::filesystem::exists(kOut + "/x.hits"));
+    // A configurable input limit, enforced before the file is read.
+    const CliRun limited = run("info " + kSrc + "/examples/bunny.obj --max-input-mb 1");
+    EXPECT_EQ(limited.code, 0) << limited.err;
+    write_text(kOut + "/big.obj", std::string(std::size_t(3) << 20, ' '));
+    const CliRun big = run("info " + kOut + "/big.obj --max-input-mb 2");
+    EXPECT_EQ(big.code, 1);
+    EXPECT_NE(big.err.find("over the limit"), std::string::npos) << big.err;
 }
 
 TEST(Cli, FailedRunLeavesExistingOutputIntact) {
@@ -296,8 +303,11 @@ TEST(Cli, KilledOrInterruptedRenderLeavesOldOutputIntact) {
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);
     const std::string out = dir + "/keep.png";
-    const std::vector<std::string> args{"render", kSrc + "/examples/bunny.obj", "-o", out,
-                                        "--accel", "brute", "--width", "512", "--height", "512"};
+    const std::vector<std::string> args{"render",   kSrc + "/examples/bunny.obj",
+                                        "-o",       out,
+                                        "--accel",  "brute",
+                                        "--width",  "512",
+                                        "--height", "512"};
     write_text(out, "precious");
     const int killed = run_and_signal(args, SIGKILL, 300);
     EXPECT_TRUE(WIFSIGNALED(killed));

@@ -17,7 +17,9 @@ namespace tritrace {
 /// (org xyz, t_min, dir xyz, t_max). Errors: wrong magic, a count that disagrees with the file
 /// size (checked before allocating). Rays are returned as stored, even NaN ones (queries miss).
 Expected<std::vector<Ray>> parse_rays(std::string_view bytes, const std::string& path = "<rays>");
-Expected<std::vector<Ray>> read_rays(const std::string& path);
+/// Files larger than `max_bytes` are refused before they are read.
+Expected<std::vector<Ray>> read_rays(const std::string& path,
+                                     std::size_t max_bytes = std::size_t(16) << 30);
 /// Writes atomically: a failure leaves any existing file untouched.
 Expected<void> write_rays(const std::string& path, std::span<const Ray> rays);
 
