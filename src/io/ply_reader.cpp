@@ -226,6 +226,8 @@ private:
     std::optional<Error> read_records(const Element& el, ReadScalar&& read_scalar,
                                       ReadInt&& read_int) {
         const bool is_vertex = el.name == "vertex", is_face = el.name == "face";
+        if (el.props.empty()) // nothing to read, however large the count (found by fuzzing)
+            return std::nullopt;
         if (is_vertex)
             mesh_.vertices.reserve(el.count);
         for (std::uint64_t r = 0; r < el.count; ++r) {

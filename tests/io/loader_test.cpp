@@ -209,6 +209,14 @@ INSTANTIATE_TEST_SUITE_P(
                 "more than the file can hold"}),
     [](const auto& p) { return std::string(p.param.name); });
 
+// Inputs found by fuzzing (tests/fuzz): each once hung or crashed a parser.
+TEST(Fuzzed, RegressionInputsFailFastWithAnError) {
+    for (const char* name : {"ply_element_without_properties.ply"}) {
+        const auto m = load_mesh(std::string(TT_SOURCE_DIR) + "/tests/data/fuzz/" + name);
+        EXPECT_FALSE(m) << name;
+    }
+}
+
 // --- load_mesh -------------------------------------------------------------------------
 
 TEST(LoadMesh, NamesMissingFilesAndUnknownExtensions) {
