@@ -30,4 +30,4 @@ CXX=clang++ cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo 
 cmake --build build-tsan --target robustness_test
 TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/robustness_test --gtest_filter='Concurrency*'
 
-tools/fuzz.sh "${TT_FUZZ_SECONDS:-20}"
+tools/fuzz.sh "${TT_FUZZ_SECONDS:-30}"

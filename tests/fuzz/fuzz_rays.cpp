@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// libFuzzer target: the .rays parser must return rays or an Error for any input, never crash.
+// libFuzzer target: the .rays and .hits parsers must return records or an Error for any input.
 #include <tritrace/io/ray_file.h>
 
 #include <cstddef>
@@ -16,5 +16,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         volatile std::size_t n = result.error().to_string().size();
         (void)n;
     }
+    auto hits = tritrace::parse_hits(bytes, "fuzz");
+    volatile bool ok = hits.has_value();
+    (void)ok;
     return 0;
 }

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -208,6 +209,30 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"ascii_count_beyond_size", ply_header("ascii", 4, 1) + "0 0 0 1\n", 0,
                 "more than the file can hold"}),
     [](const auto& p) { return std::string(p.param.name); });
+
+TEST(Obj, VeryLongLinesAndHugePolygonsParseInLinearTime) {
+    // A 20 MB comment line, a vertex line padded with 10 MB of blanks, and one face with 200,000
+    // corners (fan-triangulated): all must be handled in one pass.
+    std::string text = "#";
+    text.append(std::size_t(20) << 20, 'x').append("\n");
+    for (int i = 0; i < 200000; ++i)
+        text.append("v ")
+            .append(std::to_string(i))
+            .append(" ")
+            .append(std::to_string(i % 7))
+            .append(" 0\n");
+    text.append("v 1 2").append(std::size_t(10) << 20, ' ').append(" 3\nf");
+    for (int i = 1; i <= 200000; ++i)
+        text.append(" ").append(std::to_string(i));
+    text.append("\n");
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto m = parse_obj(text);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(m) << m.error().to_string();
+    EXPECT_EQ(m->triangle_count(), 199998u);
+    EXPECT_EQ(m->vertices.back(), (Vec3{1, 2, 3}));
+    EXPECT_LT(s, 5.0) << "parsing must stay linear (generous bound for sanitizer builds)";
+}
 
 // Inputs found by fuzzing (tests/fuzz): each once hung or crashed a parser.
 TEST(Fuzzed, RegressionInputsFailFastWithAnError) {
