@@ -21,11 +21,7 @@ namespace tritrace {
 namespace {
 
 std::vector<SimdPath> supported_paths() {
-    std::vector<SimdPath> out;
-    for (SimdPath p : {SimdPath::Scalar, SimdPath::Avx2, SimdPath::Avx512})
-        if (simd_path_supported(p))
-            out.push_back(p);
-    return out;
+    return test::supported_simd_paths();
 }
 
 /// Scenes that stress different things: random soup, a closed sphere, many coincident
@@ -280,13 +276,7 @@ TEST(Bvh, WatertightThroughVerticesAndEdgesOfClosedMesh) {
             leaks += bvh.intersect(r).found() ? 0 : 1;
             leaks += bvh.occluded(r) ? 0 : 1;
         };
-        for (const Vec3& v : sphere.vertices)
-            shoot(v);
-        for (std::size_t i = 0; i < sphere.triangle_count(); ++i) {
-            const auto c = sphere.corners(i);
-            shoot((c[0] + c[1]) * 0.5f);
-            shoot((c[1] + c[2]) * 0.5f);
-        }
+        test::for_each_vertex_and_edge_midpoint(sphere, shoot);
         EXPECT_EQ(leaks, 0u) << to_string(p);
     }
 }

@@ -15,14 +15,6 @@
 namespace tritrace {
 namespace {
 
-std::vector<SimdPath> paths() {
-    std::vector<SimdPath> out;
-    for (SimdPath p : {SimdPath::Scalar, SimdPath::Avx2, SimdPath::Avx512})
-        if (simd_path_supported(p))
-            out.push_back(p);
-    return out;
-}
-
 TriangleMesh transformed_sphere(int level, float radius, const Vec3& centre) {
     TriangleMesh m = test::make_icosphere(level);
     for (Vec3& v : m.vertices)
@@ -54,14 +46,7 @@ std::size_t leaks(const Bvh& bvh, const TriangleMesh& mesh, const Vec3& from) {
         if (!bvh.occluded(r))
             ++n;
     };
-    for (const Vec3& v : mesh.vertices)
-        shoot(v);
-    for (std::size_t i = 0; i < mesh.triangle_count(); ++i) {
-        const auto c = mesh.corners(i);
-        shoot((c[0] + c[1]) * 0.5f);
-        shoot((c[1] + c[2]) * 0.5f);
-        shoot((c[2] + c[0]) * 0.5f);
-    }
+    test::for_each_vertex_and_edge_midpoint(mesh, shoot);
     return n;
 }
 
@@ -71,15 +56,17 @@ TEST(Robustness, NoLeaksAtExtremeAndMixedScales) {
         float radius;
         Vec3 centre;
     };
-    for (const Case& c : {Case{"far 1e5", 1e3f, {1e5f, -1e5f, 3e5f}}, Case{"tiny 1e-5", 1e-5f, {0, 0, 0}},
-                          Case{"mixed 1e-3 at 1e4", 1e-3f, {1e4f, 1e4f, -1e4f}},
-                          Case{"triangles of 1e-8", 5e-8f, {1e-7f, 0, 0}}}) {
+    for (const Case& c :
+         {Case{"far 1e5", 1e3f, {1e5f, -1e5f, 3e5f}}, Case{"tiny 1e-5", 1e-5f, {0, 0, 0}},
+          Case{"mixed 1e-3 at 1e4", 1e-3f, {1e4f, 1e4f, -1e4f}},
+          Case{"triangles of 1e-8", 5e-8f, {1e-7f, 0, 0}}}) {
         const TriangleMesh mesh = transformed_sphere(3, c.radius, c.centre);
         Bvh bvh = Bvh::build(mesh);
-        for (SimdPath p : paths()) {
+        for (SimdPath p : test::supported_simd_paths()) {
             bvh.set_simd_path(p);
             for (const Vec3& off : {Vec3{0, 0, 0}, Vec3{0.3f, -0.2f, 0.1f}})
-                EXPECT_EQ(leaks(bvh, mesh, c.centre + off * c.radius), 0u) << c.name << " " << to_string(p);
+                EXPECT_EQ(leaks(bvh, mesh, c.centre + off * c.radius), 0u)
+                    << c.name << " " << to_string(p);
         }
     }
 }
@@ -90,11 +77,12 @@ TEST(Robustness, GrazingRaysInsideAClosedMeshAlwaysHit) {
     const TriangleMesh mesh = test::make_icosphere(4);
     Bvh bvh = Bvh::build(mesh);
     std::mt19937_64 rng(7);
-    for (SimdPath p : paths()) {
+    for (SimdPath p : test::supported_simd_paths()) {
         bvh.set_simd_path(p);
         std::size_t missed = 0;
         for (int i = 0; i < 3000; ++i) {
-            const Vec3 n = normalize(Vec3{test::uniform(rng, -1, 1), test::uniform(rng, -1, 1), test::uniform(rng, -1, 1)});
+            const Vec3 n = normalize(Vec3{test::uniform(rng, -1, 1), test::uniform(rng, -1, 1),
+                                          test::uniform(rng, -1, 1)});
             const Vec3 a = std::fabs(n.x) > 0.9f ? Vec3{0, 1, 0} : Vec3{1, 0, 0};
             const Vec3 t1 = normalize(cross(a, n)), t2 = cross(n, t1);
             const float phi = test::uniform(rng, 0, 6.2831853f);
@@ -147,7 +135,8 @@ TEST(Concurrency, ManyThreadsQueryOneScene) {
     // One scene, built first; then threads issue single-ray and batch queries at the same time
     // and must all get the answers of a sequential run. (Run under ThreadSanitizer in CI.)
     std::unique_ptr<Scene> scene;
-    with_thread_limit(1, [&] { scene = std::make_unique<Scene>(test::make_random_triangles(61, 3000)); });
+    with_thread_limit(
+        1, [&] { scene = std::make_unique<Scene>(test::make_random_triangles(61, 3000)); });
     const std::vector<Ray> rays = test::make_random_rays(62, 4000);
     std::vector<Hit> want(rays.size());
     for (std::size_t i = 0; i < rays.size(); ++i)
@@ -158,7 +147,8 @@ TEST(Concurrency, ManyThreadsQueryOneScene) {
         threads.emplace_back([&, t] {
             for (std::size_t i = static_cast<std::size_t>(t); i < rays.size(); i += 3) {
                 const Hit h = scene->intersect(rays[i]);
-                if (h.prim != want[i].prim || h.t != want[i].t || scene->occluded(rays[i]) != want[i].found())
+                if (h.prim != want[i].prim || h.t != want[i].t ||
+                    scene->occluded(rays[i]) != want[i].found())
                     ++wrong;
             }
         });

@@ -236,14 +236,7 @@ std::size_t count_leaks(const TriangleMesh& mesh, const Vec3& from) {
         r.dir = target - from;
         leaks += brute.intersect(r).found() ? 0 : 1;
     };
-    for (const Vec3& v : mesh.vertices)
-        shoot(v);
-    for (std::size_t i = 0; i < mesh.triangle_count(); ++i) {
-        const auto p = mesh.corners(i);
-        shoot((p[0] + p[1]) * 0.5f);
-        shoot((p[1] + p[2]) * 0.5f);
-        shoot((p[2] + p[0]) * 0.5f);
-    }
+    test::for_each_vertex_and_edge_midpoint(mesh, shoot);
     return leaks;
 }
 

@@ -44,6 +44,14 @@ TriangleMesh make_icosphere(int level) {
     return m;
 }
 
+std::vector<SimdPath> supported_simd_paths() {
+    std::vector<SimdPath> out;
+    for (SimdPath p : {SimdPath::Scalar, SimdPath::Avx2, SimdPath::Avx512})
+        if (simd_path_supported(p))
+            out.push_back(p);
+    return out;
+}
+
 TriangleMesh make_random_triangles(std::uint64_t seed, std::size_t count) {
     std::mt19937_64 rng(seed);
     TriangleMesh m;
