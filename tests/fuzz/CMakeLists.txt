@@ -1,8 +1,11 @@
 # SPDX-License-Identifier: MIT
 # libFuzzer targets, one per parser (clang only; configure with -DTT_FUZZ=ON and
 # -DTT_SANITIZE=address,undefined,fuzzer-no-link, as tools/fuzz.sh does).
-foreach(target obj ply rays)
-  add_executable(fuzz_${target} fuzz_${target}.cpp)
-  target_link_libraries(fuzz_${target} PRIVATE tritrace tritrace_warnings)
-  target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+add_executable(fuzz_obj fuzz_mesh.cpp)
+add_executable(fuzz_ply fuzz_mesh.cpp)
+target_compile_definitions(fuzz_ply PRIVATE TT_FUZZ_PLY=1)
+add_executable(fuzz_rays fuzz_rays.cpp)
+foreach(target fuzz_obj fuzz_ply fuzz_rays)
+  target_link_libraries(${target} PRIVATE tritrace tritrace_warnings)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
 endforeach()
