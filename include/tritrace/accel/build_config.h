@@ -9,7 +9,7 @@
 namespace tritrace {
 
 /// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16, High 64.
-/// Spatial splits are not implemented yet (High only bins more finely).
+/// High only bins more finely: there are no spatial splits (SBVH) yet, see issue 3.
 enum class BuildQuality { Fast, Medium, High };
 
 struct BvhBuildConfig {
