@@ -3,7 +3,7 @@
 # Idempotent: does nothing (and needs no network) when everything is already installed.
 # Usage: scripts/install-deps.sh [--bench]   (--bench adds Embree, for bench/run.sh only)
 set -euo pipefail
-packages=(cmake ninja-build g++ clang clang-format libtbb-dev libfmt-dev libcli11-dev libstb-dev
+packages=(git cmake ninja-build g++ clang clang-format libclang-rt-14-dev llvm-14 libtbb-dev libfmt-dev libcli11-dev libstb-dev
           nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libembree-dev linux-perf)

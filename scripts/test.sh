@@ -12,7 +12,11 @@ scripts/install-deps.sh
 jobs=$(nproc)
 
 # 0. formatting (.clang-format), before spending time on builds
-git ls-files '*.cpp' '*.h' | xargs clang-format --dry-run -Werror
+if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+  git ls-files '*.cpp' '*.h' | xargs clang-format --dry-run -Werror
+else
+  find include src tests bench -name '*.cpp' -o -name '*.h' | xargs clang-format --dry-run -Werror
+fi
 
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTT_WERROR=ON
 cmake --build build
