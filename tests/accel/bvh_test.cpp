@@ -345,19 +345,6 @@ TEST(Bvh, BuildReportsProgressAndCanBeCancelled) {
     EXPECT_THROW(Bvh::build(mesh, cfg), BuildCancelled);
 }
 
-TEST(Bvh, ManyIdenticalTrianglesBuildShallowTrees) {
-    TriangleMesh m;
-    m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
-    m.triangles.assign(100000, {0, 1, 2});
-    const Bvh bvh = Bvh::build(m);
-    EXPECT_LT(bvh.stats().max_depth, 40u);
-    Ray r;
-    r.org = {0.2f, 0.2f, 1};
-    r.dir = {0, 0, -1};
-    const Hit h = bvh.intersect(r);
-    EXPECT_EQ(h.prim, 0u) << "ties go to the lowest id";
-}
-
 TEST(Scene, BatchResultsDoNotDependOnThreadCount) {
     const Scene scene(test::make_random_triangles(41, 2000));
     const auto rays = test::make_random_rays(42, 20000);

@@ -117,7 +117,7 @@ TEST(Robustness, AdversarialScenesBuildFastAndShallow) {
     Ray r;
     r.org = {0.25f, 0.25f, 1};
     r.dir = {0, 0, -1};
-    EXPECT_EQ(bvh.intersect(r).prim, 0u);
+    EXPECT_EQ(bvh.intersect(r).prim, 0u) << "ties go to the lowest id";
 
     TriangleMesh fan;
     fan.vertices.push_back({0, 0, 0});
