@@ -17,6 +17,7 @@ option(TT_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(TT_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
 set(TT_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
 option(TT_FUZZ "Build the libFuzzer targets (clang; see tools/fuzz.sh)" OFF)
+option(TT_PYTHON "Build the Python module where pybind11 and NumPy are found" ON)
 
 find_package(TBB REQUIRED)
 find_package(fmt REQUIRED)
@@ -49,6 +50,7 @@ tritrace_library(tritrace_core SOURCES src/core/parallel.cpp src/core/file.cpp s
 tritrace_library(tritrace_geometry SOURCES src/geometry/mesh.cpp DEPS tritrace_core)
 add_subdirectory(src/accel)
 tritrace_library(tritrace_scene SOURCES src/scene/scene.cpp src/scene/accelerators.cpp
+                 src/scene/multi_hit.cpp
                  DEPS tritrace_accel)
 tritrace_library(tritrace_io SOURCES src/io/obj_reader.cpp src/io/ply_reader.cpp
                  src/io/mesh_loader.cpp src/io/ray_file.cpp DEPS tritrace_geometry)
@@ -68,6 +70,21 @@ install(TARGETS tritrace_cli RUNTIME DESTINATION bin)
 
 if(TT_BUILD_TESTS)
   enable_testing()
+endif()
+# Python: Debian's interpreter (the one python3-numpy is for) unless told otherwise.
+if(TT_PYTHON)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python3_FOUND AND Python3_NumPy_FOUND AND pybind11_FOUND)
+    add_subdirectory(python)
+  else()
+    message(STATUS "Python module not built: needs pybind11-dev, python3-dev and python3-numpy")
+  endif()
+endif()
+if(TT_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 if(TT_BUILD_BENCH)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: installs what is missing, checks formatting, then
-#   1. g++ Release (warnings are errors): every test, on the fastest SIMD path this CPU has;
+#   1. g++ Release (warnings are errors): every test, the Python module's pytest suite included,
+#      on the fastest SIMD path this CPU has;
 #   2. the same binaries forced onto the portable scalar path (TT_SIMD=scalar), as on a CPU
 #      without AVX;
 #   3. clang++ Debug with assertions, AddressSanitizer and UndefinedBehaviorSanitizer;
@@ -24,19 +25,20 @@ ctest --test-dir build --output-on-failure -j"$jobs"
 TT_SIMD=scalar ctest --test-dir build --output-on-failure -j"$jobs"
 
 CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DTT_WERROR=ON \
-  -DTT_SANITIZE=address,undefined -DTT_BUILD_BENCH=OFF
+  -DTT_SANITIZE=address,undefined -DTT_BUILD_BENCH=OFF -DTT_PYTHON=OFF
 cmake --build build-asan
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
 
 CXX=clang++ cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTT_SANITIZE=thread \
-  -DTT_BUILD_BENCH=OFF
+  -DTT_BUILD_BENCH=OFF -DTT_PYTHON=OFF
 cmake --build build-tsan --target robustness_test
 TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/robustness_test --gtest_filter='Concurrency*'
 
 tools/fuzz.sh "${TT_FUZZ_SECONDS:-30}"
 
 # Every step above stops the script on failure, so reaching here means all of it passed.
-per_build=$(ctest --test-dir build -N | awk '/Total Tests:/ {print $3}')
-echo "test.sh: release, scalar-forced and sanitizer suites of ${per_build} tests each, TSan and fuzzing done"
-echo "$((3 * per_build + 1)) passed, 0 failed"
+count() { ctest --test-dir "$1" -N | awk '/Total Tests:/ {print $3}'; }
+release=$(count build) asan=$(count build-asan)
+echo "test.sh: release and scalar-forced suites of ${release} tests (pytest is one), sanitizer suite of ${asan}, TSan and fuzzing done"
+echo "$((2 * release + asan + 1)) passed, 0 failed"

@@ -38,7 +38,7 @@ public:
         bvh_.intersect(rays, hits, q);
     }
     std::size_t memory_bytes() const noexcept override { return bvh_.memory_bytes(); }
-    const Bvh& bvh() const noexcept { return bvh_; }
+    const Bvh* bvh() const noexcept override { return &bvh_; }
 
 private:
     Bvh bvh_;
@@ -69,6 +69,7 @@ public:
         return bvh_.nodes().size_bytes() + bvh_.packets().size() * 4 * sizeof(std::uint32_t) +
                records_.size() * sizeof(typename Kernel<float>::Record);
     }
+    const Bvh* bvh() const noexcept override { return &bvh_; }
 
 private:
     Bvh bvh_;
@@ -112,7 +113,7 @@ std::unique_ptr<Accelerator> make_accelerator(const TriangleMesh& mesh,
     auto accel = std::make_unique<BvhAccel>(Bvh::build(mesh));
     // A missing cache is the normal first run; anything else is worth reporting.
     const bool missing = cached.error().message.rfind("cannot open", 0) == 0;
-    const auto saved = static_cast<const BvhAccel&>(*accel).bvh().save(options.bvh_cache);
+    const auto saved = static_cast<const BvhAccel&>(*accel).bvh()->save(options.bvh_cache);
     if (!saved)
         accel->cache_status = "built; not saved: " + saved.error().to_string();
     else if (missing)

@@ -7,6 +7,7 @@
 #include <tritrace/scene/scene.h>
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace tritrace {
@@ -15,6 +16,11 @@ Scene::Scene(TriangleMesh mesh, const SceneOptions& options)
     : mesh_(std::move(mesh))
     , options_(options) {
     mesh_.validate();
+    if (!mesh_.triangles.empty()) {
+        const Aabb b = mesh_.bounds();
+        for (int k = 0; k < 3; ++k)
+            extent_ = std::max({extent_, std::fabs(b.lo[k]), std::fabs(b.hi[k])});
+    }
     Timer timer;
     accel_ = detail::make_accelerator(mesh_, options_);
     build_ms_ = timer.elapsed_ms();

@@ -13,8 +13,11 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace tritrace {
+
+class Bvh;
 
 /// Which acceleration structure answers queries.
 enum class AccelKind { Bvh, BruteForce };
@@ -51,6 +54,8 @@ public:
     }
     /// Bytes of the structure: nodes, triangle records and indices (not the mesh itself).
     virtual std::size_t memory_bytes() const noexcept = 0;
+    /// The BVH the queries walk, or nullptr for accelerators without one.
+    virtual const Bvh* bvh() const noexcept { return nullptr; }
     std::string cache_status; ///< see Scene::bvh_cache_status()
 };
 } // namespace detail
@@ -89,12 +94,40 @@ public:
     void intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q = Query::Closest) const;
     /// occluded[i] = 1 when rays[i] is blocked, else 0.
     void occluded(std::span<const Ray> rays, std::span<std::uint8_t> occluded) const;
+    /// The batch query on the calling thread only, for callers that run their own parallel
+    /// loop (it uses the packet paths the parallel one does). The spans must be the same size.
+    void intersect_serial(std::span<const Ray> rays, std::span<Hit> hits,
+                          Query q = Query::Closest) const {
+        accel_->intersect(rays, hits.first(rays.size()), q);
+    }
+
+    /// Every surface crossing in [t_min, t_max], appended to `hits` sorted by t (ties by prim);
+    /// returns how many were appended. A ray through a shared edge or vertex crosses the surface
+    /// once, so the triangles there (hits at the same t, within float rounding, on triangles that
+    /// share a corner position) are reported once, by the lowest-t, lowest-id one. Uses the
+    /// scene's kernel; thread-safe. Invalid rays append nothing.
+    std::size_t intersect_all(const Ray& ray, std::vector<Hit>& hits) const;
+    /// Whether `point` is inside the mesh, by the winding number along three fixed, skewed
+    /// directions (majority vote; each crossing counts +1 or -1 by which side it enters).
+    /// Meaningful for closed meshes oriented consistently (either way); a point on the surface
+    /// may go either way. Non-finite points are outside; so is every point when memory runs out.
+    bool contains(const Vec3& point) const noexcept;
+    /// The signed number of times the surface winds around `point` seen along `dir`: the sum,
+    /// over intersect_all() crossings from `point`, of +1 where the ray leaves through a
+    /// triangle's front (dot(dir, normal) > 0) and -1 where it enters. For a closed,
+    /// consistently oriented mesh: +1 inside (outward normals), -1 inside (inward), 0 outside.
+    int winding_number(const Vec3& point, const Vec3& dir) const;
 
 private:
+    std::size_t collect_crossings(const Ray& ray, std::vector<Hit>& hits) const;
+    std::size_t merge_crossings(const Ray& ray, std::vector<Hit>& hits, std::size_t first,
+                                int* winding) const;
+
     TriangleMesh mesh_;
     SceneOptions options_;
     std::unique_ptr<detail::Accelerator> accel_;
     double build_ms_ = 0;
+    float extent_ = 0; ///< largest |coordinate| of the mesh bounds: the scale of float rounding
 };
 
 } // namespace tritrace
