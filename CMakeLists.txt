@@ -53,9 +53,14 @@ tritrace_library(tritrace_scene SOURCES src/scene/scene.cpp src/scene/accelerato
                  src/scene/multi_hit.cpp
                  DEPS tritrace_accel)
 tritrace_library(tritrace_io SOURCES src/io/obj_reader.cpp src/io/ply_reader.cpp
-                 src/io/mesh_loader.cpp src/io/ray_file.cpp DEPS tritrace_geometry)
+                 src/io/mesh_loader.cpp src/io/ray_file.cpp src/io/mtl_reader.cpp
+                 src/io/stl_reader.cpp src/io/gltf_reader.cpp src/io/scene_loader.cpp
+                 DEPS tritrace_geometry PRIVATE_DEPS nlohmann_json::nlohmann_json)
+find_package(OpenEXR CONFIG REQUIRED)
 tritrace_library(tritrace_render SOURCES src/render/camera.cpp src/render/image.cpp
-                 src/render/headlight.cpp src/render/ray_sets.cpp DEPS tritrace_scene)
+                 src/render/headlight.cpp src/render/ray_sets.cpp src/render/texture.cpp
+                 src/render/exr_io.cpp src/render/render_scene.cpp src/render/path_tracer.cpp
+                 DEPS tritrace_scene tritrace_io PRIVATE_DEPS OpenEXR::OpenEXR)
 
 add_library(tritrace INTERFACE)
 target_link_libraries(tritrace INTERFACE tritrace_render tritrace_io)

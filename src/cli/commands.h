@@ -6,8 +6,10 @@
 #include <tritrace/math/vec3.h>
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace CLI {
 class App;
@@ -41,6 +43,18 @@ struct RenderArgs {
     CameraArgs camera;
     bool quiet = false;
     AccelArgs accel;
+    std::string integrator = "path";
+    int spp = 64;
+    double time = 0;
+    int max_depth = 8;
+    std::string filter = "gaussian";
+    float filter_radius = 1.5f;
+    std::string tonemap = "aces";
+    float exposure = 0;
+    std::uint64_t seed = 0;
+    std::vector<std::string> aov;
+    /// Whether an option was given on the command line (it then overrides the scene file).
+    std::function<bool(const std::string&)> given = [](const std::string&) { return false; };
 };
 
 struct TraceArgs {

@@ -14,7 +14,8 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", "tritrace 0.1.0");
 
     RenderArgs render;
-    CLI::App* render_cmd = app.add_subcommand("render", "Render a scene (OBJ or PLY) to an image");
+    CLI::App* render_cmd = app.add_subcommand(
+        "render", "Render a scene (OBJ+MTL, glTF, PLY, STL or a JSON scene) to an image");
     add_render_options(*render_cmd, render);
 
     TraceArgs trace;
@@ -45,8 +46,12 @@ int main(int argc, char** argv) {
         return kExitUsage;
     }
     try {
-        if (render_cmd->parsed())
+        if (render_cmd->parsed()) {
+            render.given = [render_cmd](const std::string& name) {
+                return render_cmd->count(name) > 0;
+            };
             return run_render(render);
+        }
         if (trace_cmd->parsed())
             return run_trace(trace);
         if (rays_cmd->parsed())

@@ -94,9 +94,44 @@ void add_camera_options(CLI::App& app, CameraArgs& c, const char* what) {
 } // namespace
 
 void add_render_options(CLI::App& app, RenderArgs& a) {
-    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
-    app.add_option("-o,--output", a.output, "Output image (.png, .ppm or .pfm)")->required();
+    app.add_option("scene", a.scene, "Scene file (.obj, .gltf, .glb, .ply, .stl or .json)")
+        ->required();
+    app.add_option("-o,--output", a.output,
+                   "Output image: .png or .ppm (tone-mapped sRGB), .exr or .pfm (linear float)")
+        ->required();
     add_camera_options(app, a.camera, "Image");
+    app.add_option("--integrator", a.integrator,
+                   "path (path tracing with MIS), preview (direct light and shadows) or "
+                   "headlight (the seed's shader)")
+        ->check(CLI::IsMember({"path", "preview", "headlight"}))
+        ->capture_default_str();
+    app.add_option("--spp", a.spp, "Samples per pixel (with --time: at most this many)")
+        ->check(CLI::Range(1, 1 << 20))
+        ->capture_default_str();
+    app.add_option("--time", a.time, "Time budget in seconds: stop after the pass that crosses it")
+        ->check(CLI::Range(0.0, 1e7));
+    app.add_option("--max-depth", a.max_depth, "Most bounces a path takes (1 = direct light)")
+        ->check(CLI::Range(1, 1024))
+        ->capture_default_str();
+    app.add_option("--filter", a.filter, "Pixel filter: gaussian or box")
+        ->check(CLI::IsMember({"gaussian", "box"}))
+        ->capture_default_str();
+    app.add_option("--filter-radius", a.filter_radius, "Gaussian filter radius in pixels")
+        ->check(CLI::Range(0.1f, 8.0f))
+        ->capture_default_str();
+    app.add_option("--tonemap", a.tonemap, "aces, filmic or linear (for .png/.ppm)")
+        ->check(CLI::IsMember({"aces", "filmic", "linear"}))
+        ->capture_default_str();
+    app.add_option("--exposure", a.exposure, "Exposure in stops (EV), applied to every output")
+        ->check(CLI::Range(-32.0f, 32.0f))
+        ->capture_default_str();
+    app.add_option("--seed", a.seed, "Random seed (the image is the same for any thread count)")
+        ->capture_default_str();
+    app.add_option("--aov", a.aov,
+                   "Extra outputs beside the image: albedo, normal, depth, heat (BVH nodes + "
+                   "triangle packets per pixel); comma-separated")
+        ->delimiter(',')
+        ->check(CLI::IsMember({"albedo", "normal", "depth", "heat"}));
     app.add_flag("-q,--quiet", a.quiet, "No progress output");
     add_accel_options(app, a.accel);
 }

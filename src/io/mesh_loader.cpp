@@ -2,6 +2,7 @@
 // load_mesh: read the file, pick the parser by extension.
 #include <tritrace/core/file.h>
 #include <tritrace/io/mesh_io.h>
+#include <tritrace/io/scene_io.h>
 
 #include <algorithm>
 #include <cctype>
@@ -13,8 +14,16 @@ Expected<TriangleMesh> load_mesh(const std::string& path, const LoadLimits& limi
     std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
     std::transform(ext.begin(), ext.end(), ext.begin(),
                    [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+    if (ext == "stl" || ext == "gltf" || ext == "glb" || ext == "json") {
+        // Scene formats: their instances flattened into one mesh, materials dropped.
+        auto scene = load_scene_desc(path, limits);
+        if (!scene)
+            return scene.error();
+        return std::move(flatten(*scene).mesh);
+    }
     if (ext != "obj" && ext != "ply")
-        return Error{path, 0, 0, "unknown scene format (expected .obj or .ply)"};
+        return Error{path, 0, 0,
+                     "unknown scene format (expected .obj, .ply, .stl, .gltf, .glb or .json)"};
     auto bytes = read_file(path, limits.max_file_bytes);
     if (!bytes)
         return bytes.error();

@@ -3,9 +3,13 @@
 #include "parse_util.h"
 
 #include <tritrace/io/mesh_io.h>
+#include <tritrace/io/scene_io.h>
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <vector>
 
 namespace tritrace {
@@ -230,8 +234,18 @@ private:
             return std::nullopt;
         if (is_vertex)
             mesh_.vertices.reserve(el.count);
+        // Colours and normals are kept only when all three channels are there.
+        auto has = [&](std::initializer_list<const char*> names) {
+            for (const char* n : names)
+                if (std::none_of(el.props.begin(), el.props.end(),
+                                 [&](const Property& q) { return !q.is_list && q.name == n; }))
+                    return false;
+            return true;
+        };
+        const bool colors = is_vertex && has({"red", "green", "blue"});
+        const bool normals = is_vertex && has({"nx", "ny", "nz"});
         for (std::uint64_t r = 0; r < el.count; ++r) {
-            Vec3 p;
+            Vec3 p, col{1, 1, 1}, nrm{0, 0, 0};
             for (const Property& prop : el.props) {
                 if (prop.is_list) {
                     long long n = 0;
@@ -274,11 +288,30 @@ private:
                         if (!std::isfinite(f))
                             return fail("non-finite vertex coordinate");
                         p[prop.name[0] - 'x'] = f;
+                    } else if (colors && (prop.name == "red" || prop.name == "green" ||
+                                          prop.name == "blue")) {
+                        const int k = prop.name == "red" ? 0 : (prop.name == "green" ? 1 : 2);
+                        // Integer channels are 8-bit (or 16-bit) sRGB; float ones linear 0..1.
+                        if (prop.type == PlyType::F32 || prop.type == PlyType::F64)
+                            col[k] = static_cast<float>(x);
+                        else
+                            col[k] = srgb_decode(static_cast<float>(
+                                x / (prop.type == PlyType::U16 || prop.type == PlyType::I16
+                                         ? 65535.0
+                                         : 255.0)));
+                    } else if (normals && prop.name.size() == 2 && prop.name[0] == 'n' &&
+                               prop.name[1] >= 'x' && prop.name[1] <= 'z') {
+                        nrm[prop.name[1] - 'x'] = static_cast<float>(x);
                     }
                 }
             }
-            if (is_vertex)
+            if (is_vertex) {
                 mesh_.vertices.push_back(p);
+                if (colors)
+                    vertex_colors_.push_back(col);
+                if (normals)
+                    vertex_normals_.push_back(nrm);
+            }
         }
         return std::nullopt;
     }
@@ -418,9 +451,41 @@ private:
     std::vector<Element> elements_;
     std::vector<std::uint32_t> corners_;
     TriangleMesh mesh_;
+
+public:
+    std::vector<Vec3> vertex_colors_, vertex_normals_; ///< per vertex, when the file has them
+
+private:
+    static float srgb_decode(float c) {
+        c = std::clamp(c, 0.0f, 1.0f);
+        return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+    }
 };
 
 } // namespace
+
+Expected<SceneDesc> parse_ply_scene(std::string_view bytes, const std::string& path) {
+    PlyParser parser(bytes, path);
+    auto mesh = parser.run();
+    if (!mesh)
+        return mesh.error();
+    MeshDesc desc;
+    desc.name = std::filesystem::path(path).stem().string();
+    desc.mesh = std::move(*mesh);
+    auto per_corner = [&](const std::vector<Vec3>& per_vertex, std::vector<Vec3>& out) {
+        if (per_vertex.size() != desc.mesh.vertex_count())
+            return;
+        out.resize(3 * desc.mesh.triangle_count());
+        for (std::size_t t = 0; t < desc.mesh.triangle_count(); ++t)
+            for (int k = 0; k < 3; ++k)
+                out[3 * t + k] = per_vertex[desc.mesh.triangles[t][k]];
+    };
+    per_corner(parser.vertex_colors_, desc.colors);
+    per_corner(parser.vertex_normals_, desc.normals);
+    SceneDesc scene;
+    scene.meshes.push_back(std::move(desc));
+    return scene;
+}
 
 Expected<TriangleMesh> parse_ply(std::string_view bytes, const std::string& path) {
     return PlyParser(bytes, path).run();

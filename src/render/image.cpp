@@ -14,6 +14,8 @@
 #pragma GCC diagnostic ignored "-Wmissing-field-initializers"
 #pragma GCC diagnostic ignored "-Wsign-compare"
 #pragma GCC diagnostic ignored "-Wunused-parameter"
+#include "exr_io.h"
+
 #include <stb/stb_image_write.h>
 #pragma GCC diagnostic pop
 
@@ -87,9 +89,14 @@ Expected<void> write_image(const std::string& path, const Image& img) {
                 const auto* b = reinterpret_cast<const std::uint8_t*>(rgb);
                 buf.insert(buf.end(), b, b + sizeof rgb);
             }
+    } else if (ext == "exr") {
+        auto exr = detail::encode_exr(img, path);
+        if (!exr)
+            return exr.error();
+        buf.assign(exr->begin(), exr->end());
     } else {
         return Error{path, 0, 0,
-                     "unknown image format '." + ext + "' (expected .png, .ppm or .pfm)"};
+                     "unknown image format '." + ext + "' (expected .png, .ppm, .pfm or .exr)"};
     }
     return write_file_atomically(path, buf);
 }

@@ -209,8 +209,8 @@ TEST(Cli, TraceAgreesWithOracleOnSharedScenes) {
 TEST(Cli, RenderMatchesGoldenImage) {
     const std::string golden = kSrc + "/tests/golden/bunny_headlight_128.pfm";
     const std::string actual = kOut + "/bunny_headlight_128.pfm";
-    const CliRun r =
-        run("render " + kSrc + "/examples/bunny.obj -o " + actual + " --width 128 --height 128");
+    const CliRun r = run("render " + kSrc + "/examples/bunny.obj -o " + actual +
+                         " --width 128 --height 128 --integrator headlight");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto want = read_image(golden);
     const auto got = read_image(actual);
@@ -298,16 +298,18 @@ std::string slurp(const std::string& path) {
 }
 
 TEST(Cli, KilledOrInterruptedRenderLeavesOldOutputIntact) {
-    // The brute-force oracle makes a 512x512 render take seconds, so the signal lands midway.
+    // The brute-force oracle makes a 512x512 render take seconds, so the signal lands midway;
+    // the headlight shader is one pass, so an interrupted one has nothing to show.
     const std::string dir = kOut + "/signals";
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);
     const std::string out = dir + "/keep.png";
-    const std::vector<std::string> args{"render",   kSrc + "/examples/bunny.obj",
-                                        "-o",       out,
-                                        "--accel",  "brute",
-                                        "--width",  "512",
-                                        "--height", "512"};
+    const std::vector<std::string> args{"render",       kSrc + "/examples/bunny.obj",
+                                        "-o",           out,
+                                        "--accel",      "brute",
+                                        "--width",      "512",
+                                        "--height",     "512",
+                                        "--integrator", "headlight"};
     write_text(out, "precious");
     const int killed = run_and_signal(args, SIGKILL, 300);
     EXPECT_TRUE(WIFSIGNALED(killed));
@@ -316,6 +318,35 @@ TEST(Cli, KilledOrInterruptedRenderLeavesOldOutputIntact) {
     ASSERT_TRUE(WIFEXITED(interrupted));
     EXPECT_EQ(WEXITSTATUS(interrupted), 130);
     EXPECT_EQ(slurp(out), "precious");
+    std::size_t files = 0;
+    for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir))
+        ++files;
+    EXPECT_EQ(files, 1u) << "no temporary file may be left behind";
+}
+
+TEST(Cli, InterruptedPathTracingWritesTheImageSoFar) {
+    // Many samples: the first passes finish quickly, the whole job would take minutes.
+    const std::string dir = kOut + "/signals_path";
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    const std::string out = dir + "/partial.pfm";
+    write_text(out, "precious");
+    const std::vector<std::string> args{"render",    kSrc + "/examples/bunny.obj",
+                                        "-o",        out,
+                                        "--width",   "96",
+                                        "--height",  "64",
+                                        "--spp",     "100000",
+                                        "--threads", "1"};
+    const int interrupted = run_and_signal(args, SIGINT, 1500);
+    ASSERT_TRUE(WIFEXITED(interrupted));
+    EXPECT_EQ(WEXITSTATUS(interrupted), 130);
+    const auto img = read_image(out);
+    ASSERT_TRUE(img) << "the partial image must be a complete, valid file";
+    EXPECT_EQ(img->width, 96);
+    float brightest = 0;
+    for (const Vec3& p : img->pixels)
+        brightest = std::max(brightest, p.x);
+    EXPECT_GT(brightest, 0.0f);
     std::size_t files = 0;
     for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir))
         ++files;

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Image: linear RGB float pixels, and writers for PNG, PPM and PFM.
+// Image: linear RGB float pixels, and writers for PNG, PPM, PFM and EXR.
 #pragma once
 
 #include <tritrace/core/error.h>
@@ -26,7 +26,9 @@ struct Image {
 };
 
 /// Writes the image, choosing the format by extension: .png (8-bit sRGB), .ppm (binary P6, 8-bit
-/// sRGB) or .pfm (32-bit float, linear). The file is written atomically.
+/// sRGB), .pfm (32-bit float, linear) or .exr (32-bit float RGB, linear, ZIP-compressed,
+/// through OpenEXR). Values are written as given (tone mapping is the caller's). The file is
+/// written atomically.
 Expected<void> write_image(const std::string& path, const Image& image);
 
 /// Reads a .pfm or .ppm written by write_image (used by tests to compare with goldens); PPM

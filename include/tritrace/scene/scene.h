@@ -72,6 +72,8 @@ public:
     Scene& operator=(Scene&&) noexcept;
 
     const TriangleMesh& mesh() const noexcept { return mesh_; }
+    /// The BVH the queries walk, or nullptr (brute force).
+    const Bvh* bvh() const noexcept { return accel_->bvh(); }
     const SceneOptions& options() const noexcept { return options_; }
     /// Wall-clock milliseconds the accelerator took to build.
     double build_ms() const noexcept { return build_ms_; }

@@ -1,0 +1,437 @@
+// SPDX-License-Identifier: MIT
+// glTF 2.0 through tinygltf (Debian's libtinygltf-dev): the node hierarchy flattened into mesh
+// instances, PBR metallic-roughness materials, the first camera, KHR_lights_punctual.
+// Images are not decoded here: their encoded bytes go to the renderer's texture loader.
+#define TINYGLTF_IMPLEMENTATION
+#define TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
+#define TINYGLTF_NO_INCLUDE_STB_IMAGE
+#define TINYGLTF_NO_INCLUDE_STB_IMAGE_WRITE
+#include <tritrace/io/scene_io.h>
+
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+namespace tritrace {
+
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+/// Keeps the encoded bytes of every image (file or buffer) for the renderer to decode.
+bool keep_encoded(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
+                  const unsigned char* bytes, int size, void*) {
+    image->image.assign(bytes, bytes + size);
+    image->as_is = true;
+    return true;
+}
+
+class GltfReader {
+public:
+    GltfReader(const tinygltf::Model& model, const std::string& path)
+        : m_(model)
+        , path_(path) {}
+
+    Expected<SceneDesc> run() {
+        for (std::size_t i = 0; i < m_.materials.size(); ++i)
+            out_.materials.push_back(material(m_.materials[i]));
+        const std::uint32_t fallback = std::uint32_t(out_.materials.size());
+        out_.materials.push_back(MaterialDesc::named("default"));
+        default_material_ = fallback;
+        const int scene = m_.defaultScene >= 0 ? m_.defaultScene : 0;
+        if (!m_.scenes.empty()) {
+            if (std::size_t(scene) >= m_.scenes.size())
+                return fail("default scene " + std::to_string(scene) + " does not exist");
+            for (int n : m_.scenes[std::size_t(scene)].nodes)
+                if (auto e = visit(n, Affine{}, 0))
+                    return *e;
+        } else {
+            for (std::size_t n = 0; n < m_.nodes.size(); ++n)
+                if (auto e = visit(int(n), Affine{}, 0))
+                    return *e;
+        }
+        if (out_.meshes.empty())
+            return fail("no triangle meshes in the scene");
+        return std::move(out_);
+    }
+
+private:
+    Error fail(std::string msg) const { return Error{path_, 0, 0, std::move(msg)}; }
+
+    static Affine node_transform(const tinygltf::Node& n) {
+        Affine a;
+        if (n.matrix.size() == 16) { // column-major 4x4
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 4; ++c)
+                    a.m[std::size_t(4 * r + c)] = float(n.matrix[std::size_t(4 * c + r)]);
+            return a;
+        }
+        if (n.translation.size() == 3)
+            a = a * Affine::translate({float(n.translation[0]), float(n.translation[1]),
+                                       float(n.translation[2])});
+        if (n.rotation.size() == 4)
+            a = a * Affine::rotate(float(n.rotation[0]), float(n.rotation[1]), float(n.rotation[2]),
+                                   float(n.rotation[3]));
+        if (n.scale.size() == 3)
+            a = a * Affine::scale({float(n.scale[0]), float(n.scale[1]), float(n.scale[2])});
+        return a;
+    }
+
+    std::optional<Error> visit(int index, const Affine& parent, int depth) {
+        if (index < 0 || std::size_t(index) >= m_.nodes.size())
+            return fail("node " + std::to_string(index) + " does not exist");
+        if (depth > 64)
+            return fail("node hierarchy deeper than 64 (a cycle?)");
+        const tinygltf::Node& n = m_.nodes[std::size_t(index)];
+        const Affine world = parent * node_transform(n);
+        if (n.mesh >= 0)
+            if (auto e = mesh_instance(n.mesh, world))
+                return e;
+        if (n.camera >= 0 && !out_.camera && std::size_t(n.camera) < m_.cameras.size()) {
+            const auto& cam = m_.cameras[std::size_t(n.camera)];
+            if (cam.type == "perspective") {
+                CameraSpec spec;
+                spec.eye = world.point({0, 0, 0});
+                spec.target = world.point({0, 0, -1});
+                spec.up = world.vector({0, 1, 0});
+                spec.fov_y_degrees = float(cam.perspective.yfov * 180.0 / kPi);
+                out_.camera = spec;
+            }
+        }
+        if (auto it = n.extensions.find("KHR_lights_punctual"); it != n.extensions.end()) {
+            const int li = it->second.Has("light") ? it->second.Get("light").GetNumberAsInt() : -1;
+            if (li >= 0 && std::size_t(li) < m_.lights.size())
+                light(m_.lights[std::size_t(li)], world);
+        }
+        for (int c : n.children)
+            if (auto e = visit(c, world, depth + 1))
+                return e;
+        return std::nullopt;
+    }
+
+    void light(const tinygltf::Light& l, const Affine& world) {
+        LightDesc d;
+        if (l.color.size() == 3)
+            d.color = {float(l.color[0]), float(l.color[1]), float(l.color[2])};
+        // Photometric to radiometric at 683 lm/W (as Blender's importer does).
+        d.intensity = float(l.intensity / 683.0);
+        d.position = world.point({0, 0, 0});
+        d.direction = world.vector({0, 0, -1});
+        if (l.type == "directional") {
+            d.type = LightDesc::Type::Directional;
+        } else if (l.type == "spot") {
+            d.type = LightDesc::Type::Spot;
+            d.inner_cone_degrees = float(l.spot.innerConeAngle * 180.0 / kPi);
+            d.outer_cone_degrees = float(l.spot.outerConeAngle * 180.0 / kPi);
+        } else {
+            d.type = LightDesc::Type::Point;
+        }
+        out_.lights.push_back(d);
+    }
+
+    int texture(int tex_index, bool srgb) {
+        if (tex_index < 0 || std::size_t(tex_index) >= m_.textures.size())
+            return -1;
+        const auto& t = m_.textures[std::size_t(tex_index)];
+        if (t.source < 0 || std::size_t(t.source) >= m_.images.size())
+            return -1;
+        const auto& img = m_.images[std::size_t(t.source)];
+        TextureDesc d;
+        d.srgb = srgb;
+        d.encoded = img.image;
+        d.path = img.uri.empty() ? path_ + "#image" + std::to_string(t.source)
+                                 : (std::filesystem::path(path_).parent_path() / img.uri).string();
+        if (t.sampler >= 0 && std::size_t(t.sampler) < m_.samplers.size()) {
+            const int w = m_.samplers[std::size_t(t.sampler)].wrapS;
+            d.wrap = w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE     ? TextureDesc::Wrap::Clamp
+                     : w == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT ? TextureDesc::Wrap::Mirror
+                                                                  : TextureDesc::Wrap::Repeat;
+        }
+        if (d.encoded.empty())
+            out_.warnings.push_back(path_ + ": image " + std::to_string(t.source) +
+                                    " could not be read; its material uses plain colours");
+        out_.textures.push_back(std::move(d));
+        return int(out_.textures.size() - 1);
+    }
+
+    MaterialDesc material(const tinygltf::Material& g) {
+        MaterialDesc m;
+        m.name = g.name;
+        const auto& pbr = g.pbrMetallicRoughness;
+        if (pbr.baseColorFactor.size() == 4) {
+            m.base_color = {float(pbr.baseColorFactor[0]), float(pbr.baseColorFactor[1]),
+                            float(pbr.baseColorFactor[2])};
+            if (g.alphaMode == "BLEND")
+                m.opacity = float(pbr.baseColorFactor[3]);
+        }
+        m.metallic = float(pbr.metallicFactor);
+        m.roughness = float(pbr.roughnessFactor);
+        m.base_color_texture = texture(pbr.baseColorTexture.index, true);
+        m.metallic_roughness_texture = texture(pbr.metallicRoughnessTexture.index, false);
+        m.normal_texture = texture(g.normalTexture.index, false);
+        m.normal_scale = float(g.normalTexture.scale);
+        m.specular = Vec3{0.04f, 0.04f, 0.04f};
+        float strength = 1;
+        if (auto it = g.extensions.find("KHR_materials_emissive_strength");
+            it != g.extensions.end())
+            if (it->second.Has("emissiveStrength"))
+                strength = float(it->second.Get("emissiveStrength").GetNumberAsDouble());
+        if (g.emissiveFactor.size() == 3)
+            m.emission = Vec3{float(g.emissiveFactor[0]), float(g.emissiveFactor[1]),
+                              float(g.emissiveFactor[2])} *
+                         strength;
+        m.emission_texture = texture(g.emissiveTexture.index, true);
+        if (auto it = g.extensions.find("KHR_materials_ior"); it != g.extensions.end())
+            if (it->second.Has("ior"))
+                m.ior = float(it->second.Get("ior").GetNumberAsDouble());
+        if (auto it = g.extensions.find("KHR_materials_transmission"); it != g.extensions.end())
+            if (it->second.Has("transmissionFactor"))
+                m.transmission = float(it->second.Get("transmissionFactor").GetNumberAsDouble());
+        if (m.ior >= 1.0f) {
+            const float f = (m.ior - 1) / (m.ior + 1);
+            m.specular = Vec3{f * f, f * f, f * f};
+        }
+        m.two_sided = g.doubleSided;
+        m.emit_back = g.doubleSided;
+        return m;
+    }
+
+    /// Element `i` of an accessor as up to 4 floats (normalized integers mapped to [0, 1]).
+    struct View {
+        const unsigned char* data = nullptr;
+        std::size_t stride = 0, count = 0;
+        int type = 0, components = 0;
+        bool normalized = false;
+
+        float component(std::size_t i, int c) const {
+            const unsigned char* p = data + i * stride;
+            switch (type) {
+            case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+                float f;
+                std::memcpy(&f, p + 4 * c, 4);
+                return f;
+            }
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+                return normalized ? p[c] / 255.0f : float(p[c]);
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+                std::uint16_t s;
+                std::memcpy(&s, p + 2 * c, 2);
+                return normalized ? s / 65535.0f : float(s);
+            }
+            case TINYGLTF_COMPONENT_TYPE_BYTE:
+                return normalized ? std::max(float(std::int8_t(p[c])) / 127.0f, -1.0f)
+                                  : float(std::int8_t(p[c]));
+            case TINYGLTF_COMPONENT_TYPE_SHORT: {
+                std::int16_t s;
+                std::memcpy(&s, p + 2 * c, 2);
+                return normalized ? std::max(s / 32767.0f, -1.0f) : float(s);
+            }
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+                std::uint32_t u;
+                std::memcpy(&u, p + 4 * c, 4);
+                return float(u);
+            }
+            }
+            return 0;
+        }
+        std::uint32_t index(std::size_t i) const {
+            const unsigned char* p = data + i * stride;
+            if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE)
+                return p[0];
+            if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
+                std::uint16_t s;
+                std::memcpy(&s, p, 2);
+                return s;
+            }
+            std::uint32_t u;
+            std::memcpy(&u, p, 4);
+            return u;
+        }
+    };
+
+    Expected<View> view(int accessor, const char* what) const {
+        if (accessor < 0 || std::size_t(accessor) >= m_.accessors.size())
+            return fail(std::string(what) + ": accessor " + std::to_string(accessor) +
+                        " does not exist");
+        const auto& a = m_.accessors[std::size_t(accessor)];
+        if (a.sparse.isSparse)
+            return fail(std::string(what) + ": sparse accessors are not supported");
+        if (a.bufferView < 0 || std::size_t(a.bufferView) >= m_.bufferViews.size())
+            return fail(std::string(what) + ": accessor " + std::to_string(accessor) +
+                        " has no buffer view");
+        const auto& bv = m_.bufferViews[std::size_t(a.bufferView)];
+        if (bv.buffer < 0 || std::size_t(bv.buffer) >= m_.buffers.size())
+            return fail(std::string(what) + ": buffer view without a buffer");
+        const auto& buf = m_.buffers[std::size_t(bv.buffer)].data;
+        View v;
+        v.type = a.componentType;
+        v.components = tinygltf::GetNumComponentsInType(std::uint32_t(a.type));
+        const int csize = tinygltf::GetComponentSizeInBytes(std::uint32_t(a.componentType));
+        if (v.components <= 0 || csize <= 0)
+            return fail(std::string(what) + ": bad accessor type");
+        const std::size_t elem = std::size_t(v.components) * std::size_t(csize);
+        v.stride = bv.byteStride ? bv.byteStride : elem;
+        v.count = a.count;
+        v.normalized = a.normalized;
+        const std::size_t begin = bv.byteOffset + a.byteOffset;
+        const std::size_t need = v.count ? (v.count - 1) * v.stride + elem : 0;
+        if (begin > buf.size() || need > buf.size() - begin ||
+            bv.byteOffset + bv.byteLength > buf.size())
+            return fail(std::string(what) + ": accessor " + std::to_string(accessor) +
+                        " reaches past the end of its buffer");
+        v.data = buf.data() + begin;
+        return v;
+    }
+
+    std::optional<Error> mesh_instance(int mesh_index, const Affine& world) {
+        if (std::size_t(mesh_index) >= m_.meshes.size())
+            return fail("mesh " + std::to_string(mesh_index) + " does not exist");
+        const auto& gm = m_.meshes[std::size_t(mesh_index)];
+        for (std::size_t pi = 0; pi < gm.primitives.size(); ++pi) {
+            const auto& prim = gm.primitives[pi];
+            if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) {
+                out_.warnings.push_back(path_ + ": mesh '" + gm.name + "' primitive " +
+                                        std::to_string(pi) + " is not triangles; skipped");
+                continue;
+            }
+            // One MeshDesc per (mesh, primitive), shared by every node that uses it.
+            const auto key = std::make_pair(mesh_index, int(pi));
+            auto found = built_.find(key);
+            if (found == built_.end()) {
+                auto m = build_primitive(gm, prim);
+                if (!m)
+                    return m.error();
+                found = built_.emplace(key, std::uint32_t(out_.meshes.size())).first;
+                out_.meshes.push_back(std::move(*m));
+            }
+            InstanceDesc inst;
+            inst.mesh = found->second;
+            inst.transform = world;
+            out_.instances.push_back(inst);
+        }
+        return std::nullopt;
+    }
+
+    Expected<MeshDesc> build_primitive(const tinygltf::Mesh& gm, const tinygltf::Primitive& prim) {
+        const std::string what = "mesh '" + gm.name + "'";
+        auto pos_it = prim.attributes.find("POSITION");
+        if (pos_it == prim.attributes.end())
+            return fail(what + " has a primitive without POSITION");
+        auto pos = view(pos_it->second, what.c_str());
+        if (!pos)
+            return pos.error();
+        if (pos->components != 3 || pos->type != TINYGLTF_COMPONENT_TYPE_FLOAT)
+            return fail(what + ": POSITION must be float VEC3");
+        MeshDesc d;
+        d.name = gm.name;
+        d.mesh.vertices.resize(pos->count);
+        for (std::size_t i = 0; i < pos->count; ++i) {
+            d.mesh.vertices[i] = {pos->component(i, 0), pos->component(i, 1), pos->component(i, 2)};
+            if (!is_finite(d.mesh.vertices[i]))
+                return fail(what + ": non-finite POSITION " + std::to_string(i));
+        }
+        std::vector<std::uint32_t> idx;
+        if (prim.indices >= 0) {
+            auto iv = view(prim.indices, what.c_str());
+            if (!iv)
+                return iv.error();
+            idx.resize(iv->count);
+            for (std::size_t i = 0; i < iv->count; ++i) {
+                idx[i] = iv->index(i);
+                if (idx[i] >= pos->count)
+                    return fail(what + ": index " + std::to_string(idx[i]) + " out of range (" +
+                                std::to_string(pos->count) + " vertices)");
+            }
+        } else {
+            idx.resize(pos->count);
+            for (std::size_t i = 0; i < idx.size(); ++i)
+                idx[i] = std::uint32_t(i);
+        }
+        const std::size_t tris = idx.size() / 3;
+        d.mesh.triangles.resize(tris);
+        for (std::size_t t = 0; t < tris; ++t)
+            d.mesh.triangles[t] = {idx[3 * t], idx[3 * t + 1], idx[3 * t + 2]};
+        auto corners = [&](const char* name, int want, auto&& store) -> std::optional<Error> {
+            auto it = prim.attributes.find(name);
+            if (it == prim.attributes.end())
+                return std::nullopt;
+            auto v = view(it->second, (what + " " + name).c_str());
+            if (!v)
+                return v.error();
+            if (v->count < pos->count || v->components < want)
+                return fail(what + ": " + name + " has too few entries");
+            for (std::size_t c = 0; c < 3 * tris; ++c)
+                store(*v, c, idx[c]);
+            return std::nullopt;
+        };
+        d.normals.reserve(prim.attributes.count("NORMAL") ? 3 * tris : 0);
+        if (auto e = corners("NORMAL", 3, [&](const View& v, std::size_t, std::uint32_t i) {
+                d.normals.push_back({v.component(i, 0), v.component(i, 1), v.component(i, 2)});
+            }))
+            return *e;
+        if (auto e = corners("TEXCOORD_0", 2, [&](const View& v, std::size_t, std::uint32_t i) {
+                d.uvs.push_back({v.component(i, 0), 1.0f - v.component(i, 1)}); // glTF: v down
+            }))
+            return *e;
+        if (auto e = corners("COLOR_0", 3, [&](const View& v, std::size_t, std::uint32_t i) {
+                d.colors.push_back({v.component(i, 0), v.component(i, 1), v.component(i, 2)});
+            }))
+            return *e;
+        if (auto e = corners("TANGENT", 4, [&](const View& v, std::size_t, std::uint32_t i) {
+                d.tangents.push_back(
+                    {v.component(i, 0), v.component(i, 1), v.component(i, 2), v.component(i, 3)});
+            }))
+            return *e;
+        const std::uint32_t mat =
+            prim.material >= 0 && std::size_t(prim.material) < m_.materials.size()
+                ? std::uint32_t(prim.material)
+                : default_material_;
+        d.materials.assign(tris, mat);
+        return d;
+    }
+
+    const tinygltf::Model& m_;
+    const std::string& path_;
+    SceneDesc out_;
+    std::uint32_t default_material_ = 0;
+    std::map<std::pair<int, int>, std::uint32_t> built_;
+};
+
+} // namespace
+
+Expected<SceneDesc> load_gltf(const std::string& path, const LoadLimits& limits) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    if (ec)
+        return Error{path, 0, 0, "cannot open: " + ec.message()};
+    if (size > limits.max_file_bytes)
+        return Error{path, 0, 0, "file is larger than the input limit"};
+    tinygltf::TinyGLTF loader;
+    loader.SetImageLoader(keep_encoded, nullptr);
+    tinygltf::Model model;
+    std::string err, warn;
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
+    bool ok = false;
+    try {
+        ok = ext == ".glb" ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                           : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+    } catch (const std::exception& e) { // nlohmann::json throws on some malformed input
+        err = e.what();
+    }
+    if (!ok) {
+        while (!err.empty() && (err.back() == '\n' || err.back() == ' '))
+            err.pop_back();
+        return Error{path, 0, 0, "not a valid glTF file: " + (err.empty() ? "unknown error" : err)};
+    }
+    auto scene = GltfReader(model, path).run();
+    if (scene && !warn.empty())
+        scene->warnings.push_back(path + ": " + warn);
+    return scene;
+}
+
+} // namespace tritrace
