@@ -14,7 +14,11 @@ build = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else root / "build")
 cli = build / "tritrace"
 goldens = [
     # (output, arguments) -- keep in step with tests/cli/cli_test.cpp
-    ("bunny_headlight_128.pfm", ["render", str(root / "examples/bunny.obj"), "--width", "128", "--height", "128"]),
+    ("bunny_headlight_128.pfm", ["render", str(root / "examples/bunny.obj"), "--width", "128", "--height", "128",
+                                 "--integrator", "headlight"]),
+    # keep in step with tests/render/render_test.cpp (CornellBox); the seed differs from the test's
+    ("cornell_64_4096spp.pfm", ["render", str(root / "examples/cornell/cornell.json"), "--width", "64",
+                                "--height", "64", "--spp", "4096", "--seed", "1", "-q"]),
 ]
 for name, args in goldens:
     out = root / "tests/golden" / name

@@ -231,7 +231,7 @@ private:
         const Vec3 base = rs_.base_color(sp);
         if (primary) {
             albedo_[id] = base;
-            normal_[id] = sp.front ? sp.ns : -sp.ns;
+            normal_[id] = sp.ns; // facing the camera, as denoisers expect
         }
         if (p.depth >= st_.max_depth)
             return;
@@ -338,6 +338,7 @@ RenderResult render(const RenderScene& rs, const Camera& cam, const RenderSettin
             ho.progress = [&](float f) {
                 RenderProgress pr;
                 pr.fraction = f;
+                pr.rays = std::uint64_t(double(f) * w * h);
                 pr.seconds = timer.elapsed_ms() / 1e3;
                 st.progress(pr);
             };
