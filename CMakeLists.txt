@@ -60,7 +60,8 @@ find_package(OpenEXR CONFIG REQUIRED)
 tritrace_library(tritrace_render SOURCES src/render/camera.cpp src/render/image.cpp
                  src/render/headlight.cpp src/render/ray_sets.cpp src/render/texture.cpp
                  src/render/exr_io.cpp src/render/render_scene.cpp src/render/path_tracer.cpp
-                 DEPS tritrace_scene tritrace_io PRIVATE_DEPS OpenEXR::OpenEXR)
+                 src/render/render_options.cpp
+                 DEPS tritrace_scene tritrace_io PRIVATE_DEPS OpenEXR::OpenEXR nlohmann_json::nlohmann_json)
 
 add_library(tritrace INTERFACE)
 target_link_libraries(tritrace INTERFACE tritrace_render tritrace_io)

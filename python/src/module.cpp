@@ -5,6 +5,8 @@
 #include <tritrace/core/parallel.h>
 #include <tritrace/geometry/kernel_watertight.h>
 #include <tritrace/io/mesh_io.h>
+#include <tritrace/io/scene_io.h>
+#include <tritrace/render/render_options.h>
 #include <tritrace/scene/scene.h>
 
 #include <pybind11/numpy.h>
@@ -15,6 +17,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -561,6 +564,90 @@ PyScene load(const std::string& path, const std::string& accel, const std::strin
     return PyScene(std::move(*mesh), opt);
 }
 
+py::array image_array(const Image& img) {
+    py::array_t<float> out({py::ssize_t(img.height), py::ssize_t(img.width), py::ssize_t(3)});
+    std::memcpy(out.mutable_data(), img.pixels.data(), img.pixels.size() * sizeof(Vec3));
+    return out;
+}
+
+/// Renders a scene file; `settings` maps RenderOptions names to their text.
+py::object render_file(const std::string& path, const std::map<std::string, std::string>& settings,
+                       bool with_aovs) {
+    RenderOptions ro;
+    for (const auto& [k, v] : settings)
+        if (auto e = ro.set(k, v))
+            value_error(*e);
+    std::optional<RenderScene> scene;
+    std::optional<Error> error;
+    RenderResult result;
+    std::string file_settings;
+    std::vector<std::string> warnings;
+    {
+        py::gil_scoped_release release;
+        auto desc = load_scene_desc(path, {}, &file_settings);
+        if (!desc) {
+            error = desc.error();
+        } else if (auto e =
+                       apply_scene_settings(file_settings, path, ro, [&](const std::string& k) {
+                           return settings.count(k) > 0;
+                       })) {
+            error = *e;
+        } else {
+            auto built = RenderScene::build(*desc);
+            if (!built) {
+                error = built.error();
+                error->path = path;
+            } else {
+                scene.emplace(std::move(*built));
+                warnings = scene->warnings();
+            }
+        }
+    }
+    if (error) {
+        if (error->message.rfind("cannot open", 0) == 0) {
+            PyErr_SetString(PyExc_FileNotFoundError, error->to_string().c_str());
+            throw py::error_already_set();
+        }
+        value_error(error->to_string());
+    }
+    for (const std::string& w : warnings)
+        PyErr_WarnEx(PyExc_RuntimeWarning, w.c_str(), 1);
+    std::optional<Camera> camera;
+    try {
+        camera.emplace(make_camera(*scene, ro));
+    } catch (const std::invalid_argument& e) {
+        value_error(e.what());
+    }
+    RenderSettings st = make_settings(ro);
+    st.cancelled = [] { // Ctrl-C in Python stops the render too
+        py::gil_scoped_acquire gil;
+        return PyErr_CheckSignals() != 0;
+    };
+    {
+        py::gil_scoped_release release;
+        result = render(*scene, *camera, st);
+    }
+    if (PyErr_Occurred())
+        throw py::error_already_set();
+    const float scale = std::exp2(ro.exposure);
+    for (Vec3& p : result.color.pixels)
+        p = p * scale;
+    py::array color = image_array(result.color);
+    if (!with_aovs)
+        return color;
+    py::dict aovs;
+    for (const auto& [name, img] : {std::pair<const char*, const Image*>{"albedo", &result.albedo},
+                                    {"normal", &result.normal},
+                                    {"depth", &result.depth},
+                                    {"heat", &result.heat}})
+        if (!img->pixels.empty())
+            aovs[name] = image_array(*img);
+    aovs["samples"] = result.samples;
+    aovs["seconds"] = result.seconds;
+    aovs["rays"] = result.rays;
+    return py::make_tuple(color, aovs);
+}
+
 } // namespace
 
 PYBIND11_MODULE(_tritrace, m) {
@@ -598,4 +685,5 @@ PYBIND11_MODULE(_tritrace, m) {
     m.def("_load", &load, py::arg("path"), py::arg("accel") = "bvh",
           py::arg("kernel") = "watertight");
     m.def("hardware_threads", &hardware_threads);
+    m.def("_render", &render_file, py::arg("path"), py::arg("settings"), py::arg("with_aovs"));
 }

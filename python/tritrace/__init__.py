@@ -214,14 +214,28 @@ def load(path, *, accel: str = "bvh", kernel: str = "watertight") -> Scene:
     return Scene(None, None, _native=_tritrace._load(str(path), accel, kernel))
 
 
-def render(*args, **kwargs):  # replaced below when the renderer is present
-    raise NotImplementedError
+def render(scene_file, *, width: int = 512, height: int = 512, spp: Optional[int] = None,
+           return_aovs: bool = False, **settings):
+    """Renders a scene file (OBJ+MTL, glTF/GLB, PLY, STL or a JSON scene) with the path tracer
+    and returns the linear RGB radiance as an (H, W, 3) float32 array (exposure applied, no
+    tone curve).
 
-
-if hasattr(_tritrace, "_render"):
-    def render(scene_file, *, width: int = 512, height: int = 512, spp: Optional[int] = None,
-               **settings) -> np.ndarray:
-        """Renders a scene file and returns the linear RGB image as an (H, W, 3) float32 array.
-
-        Takes the settings of ``tritrace render`` as keyword arguments (see docs/python.md)."""
-        return _tritrace._render(str(scene_file), width, height, spp, settings)
+    Keyword settings are those of ``tritrace render`` (docs/scene-format.md): ``integrator``
+    ("path", "preview", "headlight"), ``time`` (seconds), ``max_depth``, ``filter``,
+    ``filter_radius``, ``exposure``, ``seed``, ``fov``, ``eye``/``target``/``up`` (3 numbers),
+    ``aov`` (a list of "albedo", "normal", "depth", "heat"). They override the scene file's
+    "render" object. With ``return_aovs=True`` the result is ``(image, dict)``, the dict holding
+    the AOV arrays asked for and ``samples``, ``seconds`` and ``rays``. The GIL is released
+    while rendering; Ctrl-C stops it (KeyboardInterrupt). The image is the same for any number
+    of threads."""
+    opts = {"width": width, "height": height, **settings}
+    if spp is not None:
+        opts["spp"] = spp
+    text = {}
+    for key, value in opts.items():
+        if isinstance(value, (list, tuple, np.ndarray)):
+            value = ",".join(str(float(x)) if not isinstance(x, str) else x for x in value)
+        elif isinstance(value, bool) or value is None:
+            raise TypeError(f"{key}: expected a number or a name, not {value!r}")
+        text[key] = str(value)
+    return _tritrace._render(str(scene_file), text, bool(return_aovs))

@@ -5,12 +5,14 @@
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
 #include <tritrace/io/scene_io.h>
+#include <tritrace/render/render_options.h>
 #include <tritrace/render/renderer.h>
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -32,86 +34,28 @@ std::string lower_ext(const std::string& path) {
     return e;
 }
 
-/// Applies the scene file's "render" object where the command line left an option unset.
-std::optional<Error> apply_file_settings(const std::string& json_text, const std::string& path,
-                                         RenderArgs& a) {
-    if (json_text.empty())
-        return std::nullopt;
-    const auto j = nlohmann::json::parse(json_text);
-    auto fail = [&](const std::string& key, const std::string& msg) {
-        return Error{path, 0, 0, "render." + key + ": " + msg};
-    };
-    static const char* known[] = {"width",     "height",     "spp",    "time",
-                                  "max_depth", "integrator", "filter", "filter_radius",
-                                  "tonemap",   "exposure",   "seed",   "aov"};
-    for (auto it = j.begin(); it != j.end(); ++it)
-        if (std::none_of(std::begin(known), std::end(known),
-                         [&](const char* k) { return it.key() == k; }))
-            return fail(it.key(), "unknown setting");
-    auto integer = [&](const char* key, const char* flag, int lo, int hi,
-                       int& out) -> std::optional<Error> {
-        if (!j.contains(key) || a.given(flag))
-            return std::nullopt;
-        if (!j[key].is_number_integer() || j[key].get<long long>() < lo ||
-            j[key].get<long long>() > hi)
-            return fail(key, "expected an integer in [" + std::to_string(lo) + ", " +
-                                 std::to_string(hi) + "]");
-        out = j[key].get<int>();
-        return std::nullopt;
-    };
-    auto real = [&](const char* key, const char* flag, double lo, double hi,
-                    auto& out) -> std::optional<Error> {
-        if (!j.contains(key) || a.given(flag))
-            return std::nullopt;
-        if (!j[key].is_number() || !(j[key].get<double>() >= lo && j[key].get<double>() <= hi))
-            return fail(key, "expected a number in [" + fmt::format("{}", lo) + ", " +
-                                 fmt::format("{}", hi) + "]");
-        out = static_cast<std::decay_t<decltype(out)>>(j[key].get<double>());
-        return std::nullopt;
-    };
-    auto name = [&](const char* key, const char* flag, std::initializer_list<const char*> ok,
-                    std::string& out) -> std::optional<Error> {
-        if (!j.contains(key) || a.given(flag))
-            return std::nullopt;
-        if (!j[key].is_string() || std::none_of(ok.begin(), ok.end(), [&](const char* o) {
-                return j[key].get<std::string>() == o;
-            })) {
-            std::string list;
-            for (const char* o : ok)
-                list += std::string(list.empty() ? "" : ", ") + o;
-            return fail(key, "expected one of " + list);
-        }
-        out = j[key].get<std::string>();
-        return std::nullopt;
-    };
-    for (auto e :
-         {integer("width", "--width", 1, 65536, a.camera.width),
-          integer("height", "--height", 1, 65536, a.camera.height),
-          integer("spp", "--spp", 1, 1 << 20, a.spp),
-          integer("max_depth", "--max-depth", 1, 1024, a.max_depth),
-          real("time", "--time", 0.0, 1e7, a.time),
-          real("filter_radius", "--filter-radius", 0.1, 8.0, a.filter_radius),
-          real("exposure", "--exposure", -32.0, 32.0, a.exposure),
-          name("integrator", "--integrator", {"path", "preview", "headlight"}, a.integrator),
-          name("filter", "--filter", {"gaussian", "box"}, a.filter),
-          name("tonemap", "--tonemap", {"aces", "filmic", "linear"}, a.tonemap)})
-        if (e)
-            return e;
-    if (j.contains("seed") && !a.given("--seed")) {
-        if (!j["seed"].is_number_unsigned())
-            return fail("seed", "expected a non-negative integer");
-        a.seed = j["seed"].get<std::uint64_t>();
-    }
-    if (j.contains("aov") && !a.given("--aov")) {
-        if (!j["aov"].is_array())
-            return fail("aov", "expected an array of names");
-        for (const auto& v : j["aov"]) {
-            if (!v.is_string() || (v != "albedo" && v != "normal" && v != "depth" && v != "heat"))
-                return fail("aov", "expected albedo, normal, depth or heat");
-            a.aov.push_back(v.get<std::string>());
-        }
-    }
-    return std::nullopt;
+/// The command line's options; those not given stay unset so the scene file can set them.
+RenderOptions options_from(const RenderArgs& a) {
+    RenderOptions o;
+    o.width = a.camera.width;
+    o.height = a.camera.height;
+    if (a.given("--fov"))
+        o.fov = a.camera.fov;
+    o.eye = a.camera.eye;
+    o.target = a.camera.target;
+    o.up = a.camera.up;
+    o.integrator = a.integrator;
+    if (a.given("--spp"))
+        o.spp = a.spp;
+    o.time = a.time;
+    o.max_depth = a.max_depth;
+    o.filter = a.filter;
+    o.filter_radius = a.filter_radius;
+    o.tonemap = a.tonemap;
+    o.exposure = a.exposure;
+    o.seed = a.seed;
+    o.aov = a.aov;
+    return o;
 }
 
 /// Progress on stderr: a bar redrawn in place on a terminal, a line per 10% otherwise.
@@ -192,7 +136,12 @@ int run_render(const RenderArgs& args) {
     auto desc = load_scene_desc(a.scene, LoadLimits{a.accel.max_input_bytes()}, &settings);
     if (!desc)
         return report(desc.error());
-    if (auto e = apply_file_settings(settings, a.scene, a))
+    RenderOptions ro = options_from(a);
+    if (auto e = apply_scene_settings(settings, a.scene, ro, [&](const std::string& key) {
+            std::string flag = "--" + key;
+            std::replace(flag.begin(), flag.end(), '_', '-');
+            return a.given(flag);
+        }))
         return report(*e);
     const double load_ms = load_timer.elapsed_ms();
     SceneOptions opt;
@@ -214,59 +163,21 @@ int run_render(const RenderArgs& args) {
     }
     for (const std::string& w : rs->warnings())
         fmt::print(stderr, "tritrace: warning: {}\n", w);
-    if (rs->default_lighting() && a.integrator != "headlight" && !a.quiet)
+    if (rs->default_lighting() && ro.integrator != "headlight" && !a.quiet)
         fmt::print(stderr,
                    "tritrace: note: the scene has no lights; using a default sky and sun\n");
     if (!opt.bvh_cache.empty() && !rs->geometry().bvh_cache_status().empty())
         fmt::print(stderr, "tritrace: BVH cache {}: {}\n", opt.bvh_cache,
                    rs->geometry().bvh_cache_status());
 
-    // Camera: framed from the bounds, then the scene file's camera, then the command line.
-    float fov = a.camera.fov;
-    const auto& spec = rs->camera_spec();
-    if (spec && spec->fov_y_degrees && !a.given("--fov"))
-        fov = std::clamp(*spec->fov_y_degrees, 0.01f, 179.9f);
-    CameraDesc cd =
-        Camera::frame(rs->geometry().mesh().bounds(), a.camera.width, a.camera.height, fov);
-    if (spec) {
-        if (spec->eye)
-            cd.eye = *spec->eye;
-        if (spec->target)
-            cd.target = *spec->target;
-        if (spec->up)
-            cd.up = *spec->up;
-    }
-    if (a.camera.eye)
-        cd.eye = *a.camera.eye;
-    if (a.camera.target)
-        cd.target = *a.camera.target;
-    if (a.camera.up)
-        cd.up = *a.camera.up;
     std::optional<Camera> camera;
     try {
-        camera.emplace(cd);
+        camera.emplace(make_camera(*rs, ro));
     } catch (const std::invalid_argument& e) {
         fmt::print(stderr, "tritrace: error: {}\n", e.what());
         return kExitUsage;
     }
-
-    RenderSettings st;
-    st.integrator = parse_integrator(a.integrator).value_or(Integrator::Path);
-    st.spp = a.spp;
-    if (st.integrator == Integrator::Preview && !a.given("--spp") &&
-        settings.find("\"spp\"") == std::string::npos)
-        st.spp = 16;
-    st.time_budget_s = a.time;
-    st.max_depth = a.max_depth;
-    st.filter = parse_filter(a.filter).value_or(PixelFilter::Gaussian);
-    st.filter_radius = a.filter_radius;
-    st.seed = a.seed;
-    for (const std::string& v : a.aov) {
-        st.aov_albedo |= v == "albedo";
-        st.aov_normal |= v == "normal";
-        st.aov_depth |= v == "depth";
-        st.aov_heat |= v == "heat";
-    }
+    RenderSettings st = make_settings(ro);
     ProgressPrinter printer(!a.quiet, ::isatty(STDERR_FILENO) != 0);
     st.progress = [&](const RenderProgress& p) { printer.update(p); };
     st.cancelled = [] { return g_interrupted.load(std::memory_order_relaxed); };
@@ -285,15 +196,15 @@ int run_render(const RenderArgs& args) {
 
     const std::string ext = lower_ext(a.output);
     const bool display = ext == ".png" || ext == ".ppm";
-    const ToneMap tm = parse_tonemap(a.tonemap).value_or(ToneMap::Aces);
+    const ToneMap tm = parse_tonemap(ro.tonemap).value_or(ToneMap::Aces);
     const Image out = display && st.integrator != Integrator::Headlight
-                          ? tone_map(result.color, tm, a.exposure)
+                          ? tone_map(result.color, tm, ro.exposure)
                       : display ? result.color
                                 : tone_map(result.color, ToneMap::Linear, 0);
     Image linear_out;
     if (!display) { // float formats: exposure only, no curve, no clamp
         linear_out = result.color;
-        const float s = std::exp2(a.exposure);
+        const float s = std::exp2(ro.exposure);
         for (Vec3& p : linear_out.pixels)
             p = p * s;
     }
@@ -318,7 +229,7 @@ int run_render(const RenderArgs& args) {
         {"triangles", rs->geometry().mesh().triangle_count()},
         {"width", camera->width()},
         {"height", camera->height()},
-        {"integrator", a.integrator},
+        {"integrator", ro.integrator},
         {"spp", result.samples},
         {"lights", rs->light_count()},
         {"load_ms", load_ms},
