@@ -88,12 +88,31 @@ struct ShadowRay {
     std::uint32_t path;
 };
 
+/// The per-thread working arrays of a tile, kept between tiles and renders so that a tile
+/// allocates nothing once they have grown.
+struct TileBuffers {
+    std::vector<Path> paths;
+    std::vector<std::uint32_t> active, next;
+    std::vector<Ray> rays;
+    std::vector<Hit> hits;
+    std::vector<ShadowRay> shadows;
+    std::vector<Vec3> albedo, normal;
+};
+
 class TileTracer {
 public:
-    TileTracer(const RenderScene& rs, const Camera& cam, const RenderSettings& st)
+    TileTracer(const RenderScene& rs, const Camera& cam, const RenderSettings& st, TileBuffers& b)
         : rs_(rs)
         , cam_(cam)
-        , st_(st) {}
+        , st_(st)
+        , paths_(b.paths)
+        , active_(b.active)
+        , next_(b.next)
+        , rays_(b.rays)
+        , hits_(b.hits)
+        , shadows_(b.shadows)
+        , albedo_(b.albedo)
+        , normal_(b.normal) {}
 
     /// Renders samples [s0, s1) of the pixels in [x0, x1) x [y0, y1) into `acc`.
     std::uint64_t run(int x0, int y0, int x1, int y1, int s0, int s1, Accum& acc) {
@@ -287,12 +306,12 @@ private:
     const RenderScene& rs_;
     const Camera& cam_;
     const RenderSettings& st_;
-    std::vector<Path> paths_;
-    std::vector<std::uint32_t> active_, next_;
-    std::vector<Ray> rays_;
-    std::vector<Hit> hits_;
-    std::vector<ShadowRay> shadows_;
-    std::vector<Vec3> albedo_, normal_;
+    std::vector<Path>& paths_;
+    std::vector<std::uint32_t>&active_, &next_;
+    std::vector<Ray>& rays_;
+    std::vector<Hit>& hits_;
+    std::vector<ShadowRay>& shadows_;
+    std::vector<Vec3>&albedo_, &normal_;
 };
 
 /// Depth (distance along the centre ray) and heat (BVH nodes + triangle packets visited).
@@ -371,7 +390,8 @@ RenderResult render(const RenderScene& rs, const Camera& cam, const RenderSettin
         const int s0 = done, s1 = std::min(spp_target, done + pass_size(pass));
         tiles_done = 0;
         parallel_for(tiles, 1, [&](std::size_t b, std::size_t e) {
-            TileTracer tracer(rs, cam, st);
+            thread_local TileBuffers buffers;
+            TileTracer tracer(rs, cam, st, buffers);
             for (std::size_t t = b; t < e; ++t) {
                 if (stop.load(std::memory_order_relaxed) || (st.cancelled && st.cancelled())) {
                     stop = true;

@@ -371,13 +371,18 @@ bool RenderScene::sample_light(const SurfacePoint& sp, float u0, float u1, float
             return false;
         out.wi = d / dist;
         out.dist = dist;
-        // The emitter as seen from sp: reuse surface() for its side, uv and texture.
-        Ray r{sp.p, 0, out.wi, dist};
-        SurfacePoint lp = surface(r, Hit{dist, b1, b2, tl.prim});
-        const float cos_l = std::fabs(dot(lp.ng, out.wi));
+        const Vec3 n = cross(c[1] - c[0], c[2] - c[0]);
+        const float cos_signed = -dot(n, out.wi) / (2 * tl.area); // > 0: sp sees the front
+        const float cos_l = std::fabs(cos_signed);
         if (!(cos_l > 0))
             return false;
-        out.li = emitted(lp);
+        const MaterialDesc& m = materials_[tri_material_[tl.prim]];
+        if (m.emission_texture < 0) {
+            out.li = cos_signed > 0 || m.emit_back ? m.emission : Vec3{0, 0, 0};
+        } else { // textured: the full surface point, for its uv
+            const Ray r{sp.p, 0, out.wi, dist};
+            out.li = emitted(surface(r, Hit{dist, b1, b2, tl.prim}));
+        }
         out.pdf = prob * dist * dist / (cos_l * tl.area);
         out.delta = false;
         return max_component(out.li) > 0;
