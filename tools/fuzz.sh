@@ -8,9 +8,9 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTT_FUZZ=ON \
   -DTT_SANITIZE=address,undefined,fuzzer-no-link -DTT_BUILD_TESTS=OFF -DTT_BUILD_BENCH=OFF >/dev/null
-cmake --build build-fuzz --target fuzz_obj fuzz_ply fuzz_rays
+cmake --build build-fuzz --target fuzz_obj fuzz_ply fuzz_rays fuzz_scene
 mkdir -p build-fuzz/artifacts
-for target in obj ply rays; do
+for target in obj ply rays scene; do
   work=build-fuzz/corpus/$target
   mkdir -p "$work"
   echo "fuzz: $target for ${seconds}s" >&2

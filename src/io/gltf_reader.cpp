@@ -7,6 +7,7 @@
 #define TINYGLTF_NO_STB_IMAGE_WRITE
 #define TINYGLTF_NO_INCLUDE_STB_IMAGE
 #define TINYGLTF_NO_INCLUDE_STB_IMAGE_WRITE
+#include <tritrace/core/file.h>
 #include <tritrace/io/scene_io.h>
 
 #include <tiny_gltf.h>
@@ -402,24 +403,20 @@ private:
 
 } // namespace
 
-Expected<SceneDesc> load_gltf(const std::string& path, const LoadLimits& limits) {
-    std::error_code ec;
-    const auto size = std::filesystem::file_size(path, ec);
-    if (ec)
-        return Error{path, 0, 0, "cannot open: " + ec.message()};
-    if (size > limits.max_file_bytes)
-        return Error{path, 0, 0, "file is larger than the input limit"};
+Expected<SceneDesc> parse_gltf(std::string_view bytes, const std::string& path, bool binary) {
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(keep_encoded, nullptr);
     tinygltf::Model model;
     std::string err, warn;
-    std::string ext = std::filesystem::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
-                   [](unsigned char c) { return char(std::tolower(c)); });
+    const std::string base = std::filesystem::path(path).parent_path().string();
     bool ok = false;
     try {
-        ok = ext == ".glb" ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                           : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+        ok = binary
+                 ? loader.LoadBinaryFromMemory(&model, &err, &warn,
+                                               reinterpret_cast<const unsigned char*>(bytes.data()),
+                                               static_cast<unsigned int>(bytes.size()), base)
+                 : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
+                                              static_cast<unsigned int>(bytes.size()), base);
     } catch (const std::exception& e) { // nlohmann::json throws on some malformed input
         err = e.what();
     }
@@ -432,6 +429,16 @@ Expected<SceneDesc> load_gltf(const std::string& path, const LoadLimits& limits)
     if (scene && !warn.empty())
         scene->warnings.push_back(path + ": " + warn);
     return scene;
+}
+
+Expected<SceneDesc> load_gltf(const std::string& path, const LoadLimits& limits) {
+    auto bytes = read_file(path, std::min<std::size_t>(limits.max_file_bytes, 0xFFFFFFFFu));
+    if (!bytes)
+        return bytes.error();
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
+    return parse_gltf(std::string_view(bytes->data(), bytes->size()), path, ext == ".glb");
 }
 
 } // namespace tritrace

@@ -267,7 +267,11 @@ Expected<SceneDesc> load_json_scene(const std::string& path, const LoadLimits& l
     auto bytes = read_file(path, limits.max_file_bytes);
     if (!bytes)
         return bytes.error();
-    const std::string_view text(bytes->data(), bytes->size());
+    return parse_json_scene(std::string_view(bytes->data(), bytes->size()), path, limits, settings);
+}
+
+Expected<SceneDesc> parse_json_scene(std::string_view text, const std::string& path,
+                                     const LoadLimits& limits, std::string* settings) {
     json doc;
     try {
         doc = json::parse(text.begin(), text.end());
@@ -276,6 +280,8 @@ Expected<SceneDesc> load_json_scene(const std::string& path, const LoadLimits& l
         if (auto p = msg.find("parse error"); p != std::string::npos)
             msg = msg.substr(p);
         return Error{path, e.byte ? line_of(text, e.byte - 1) : 0, 0, "invalid JSON: " + msg};
+    } catch (const json::exception& e) { // e.g. a number too large for a double
+        return Error{path, 0, 0, std::string("invalid JSON: ") + e.what()};
     }
     const Reader r(path);
     const std::filesystem::path dir = std::filesystem::path(path).parent_path();
@@ -402,6 +408,8 @@ Expected<SceneDesc> load_json_scene(const std::string& path, const LoadLimits& l
             *settings = doc.contains("render") ? doc["render"].dump() : "";
     } catch (const Error& e) {
         return e;
+    } catch (const json::exception& e) { // a type the checks above did not expect
+        return Error{path, 0, 0, std::string("invalid scene: ") + e.what()};
     }
     return scene;
 }

@@ -10,8 +10,6 @@ namespace tritrace {
 
 namespace {
 
-constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
-
 bool finite3(const Vec3& v) {
     return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }

@@ -225,6 +225,18 @@ TEST(JsonScene, ErrorsNameTheFieldOrLine) {
     }
 }
 
+TEST(JsonScene, FuzzFoundNumberOverflowIsAnError) {
+    // tests/data/fuzz/scene_json_number_overflow.bin: fuzz_scene input (first byte: the parser)
+    // whose JSON holds 77e7777, once an uncaught nlohmann::json out_of_range exception.
+    auto bytes =
+        read_file(std::string(TT_SOURCE_DIR) + "/tests/data/fuzz/scene_json_number_overflow.bin");
+    ASSERT_TRUE(bytes);
+    const std::string_view text(bytes->data() + 1, bytes->size() - 1);
+    auto d = parse_json_scene(text, "fuzz.json", {}, nullptr);
+    ASSERT_FALSE(d);
+    EXPECT_NE(d.error().message.find("invalid JSON"), std::string::npos);
+}
+
 TEST(Texture, BilinearLookupWrapAndSrgb) {
     TextureDesc td;
     td.path = kData + "checker.png";

@@ -35,12 +35,17 @@ Expected<SceneDesc> parse_ply_scene(std::string_view bytes, const std::string& p
 
 /// glTF 2.0, .gltf (with external or data: buffers and images) or .glb.
 Expected<SceneDesc> load_gltf(const std::string& path, const LoadLimits& limits = {});
+/// The same from bytes in memory (`binary`: GLB); external files resolve next to `path`.
+Expected<SceneDesc> parse_gltf(std::string_view bytes, const std::string& path, bool binary);
 
 /// A JSON scene file: camera, lights, environment, materials and mesh instances (which may be
 /// any of the formats above), see docs/scene-format.md. `settings` receives the file's
 /// "render" object as JSON text (empty when absent) for the renderer to apply.
 Expected<SceneDesc> load_json_scene(const std::string& path, const LoadLimits& limits,
                                     std::string* settings);
+/// The same from JSON text; the objects' files are read relative to `path`'s folder.
+Expected<SceneDesc> parse_json_scene(std::string_view text, const std::string& path,
+                                     const LoadLimits& limits, std::string* settings);
 
 /// Any of the above, chosen by extension (.obj .ply .stl .gltf .glb .json, any case).
 Expected<SceneDesc> load_scene_desc(const std::string& path, const LoadLimits& limits = {},
