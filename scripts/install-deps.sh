@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages tritrace needs to build and test, when any is missing.
 # Idempotent: does nothing (and needs no network) when everything is already installed.
-# Usage: scripts/install-deps.sh [--bench]   (--bench adds Embree, for bench/run.sh only)
+# Usage: scripts/install-deps.sh [--bench]   (--bench adds Embree and Blender, for the benchmarks only)
 set -euo pipefail
 packages=(git cmake ninja-build g++ clang clang-format libclang-rt-14-dev llvm-14 libtbb-dev libfmt-dev libcli11-dev libstb-dev
           nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
           python3 python3-dev python3-numpy python3-pytest pybind11-dev)
 if [[ "${1:-}" == "--bench" ]]; then
-  packages+=(libembree-dev linux-perf)
+  packages+=(libembree-dev linux-perf blender)
 fi
 missing=()
 for p in "${packages[@]}"; do

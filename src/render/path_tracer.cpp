@@ -65,10 +65,22 @@ int pass_size(int pass) noexcept {
     return pass < 1 ? 1 : (pass < 5 ? 1 << (pass - 1) : 16);
 }
 
+/// Per-pixel sums over a window of the image (all of it, or one tile).
 struct Accum {
-    int w = 0, h = 0;
+    int w = 0, h = 0;                          ///< window size
+    int ox = 0, oy = 0;                        ///< window origin in the image
+    int image_w = 0;                           ///< image width (pixel ids for the random streams)
     std::vector<double> color, albedo, normal; // 3 per pixel
     std::vector<std::uint32_t> count;
+
+    void allocate(bool albedo_aov, bool normal_aov) {
+        color.assign(std::size_t(w) * std::size_t(h) * 3, 0.0);
+        count.assign(std::size_t(w) * std::size_t(h), 0);
+        if (albedo_aov)
+            albedo.assign(color.size(), 0.0);
+        if (normal_aov)
+            normal.assign(color.size(), 0.0);
+    }
 };
 
 struct Path {
@@ -126,9 +138,9 @@ public:
                 for (int s = s0; s < s1; ++s, ++k) {
                     Path& p = paths_[k];
                     p = Path();
-                    p.rng = pixel_stream(st_.seed,
-                                         std::uint64_t(y) * std::uint64_t(acc.w) + std::uint64_t(x),
-                                         std::uint64_t(s));
+                    p.rng = pixel_stream(
+                        st_.seed, std::uint64_t(y) * std::uint64_t(acc.image_w) + std::uint64_t(x),
+                        std::uint64_t(s));
                     float sx, sy;
                     filter_sample(p.rng, sx, sy);
                     Ray r = cam_.generate_ray(x, y, sx, sy);
@@ -148,7 +160,8 @@ public:
         k = 0;
         for (int y = y0; y < y1; ++y)
             for (int x = x0; x < x1; ++x) {
-                const std::size_t px = std::size_t(y) * std::size_t(acc.w) + std::size_t(x);
+                const std::size_t px =
+                    std::size_t(y - acc.oy) * std::size_t(acc.w) + std::size_t(x - acc.ox);
                 for (int s = 0; s < spp; ++s, ++k) {
                     Vec3 c = paths_[k].radiance;
                     if (!finite3(c))
@@ -344,7 +357,113 @@ void render_depth_heat(const RenderScene& rs, const Camera& cam, RenderResult& o
     });
 }
 
+/// Each pixel the mean of its own samples (after a cancelled pass some pixels have more than
+/// others: each is still unbiased), the AOVs, and the centre-ray depth and heat.
+void resolve(const RenderScene& rs, const Camera& cam, const RenderSettings& st, const Accum& acc,
+             RenderResult& out) {
+    const int w = cam.width(), h = cam.height();
+    auto mean = [&](const std::vector<double>& sum, Image& img) {
+        img = Image(w, h);
+        out.pixels_rendered = 0;
+        for (std::size_t i = 0; i < acc.count.size(); ++i) {
+            const double c = acc.count[i];
+            out.pixels_rendered += c > 0;
+            if (c > 0)
+                img.pixels[i] = {float(sum[3 * i] / c), float(sum[3 * i + 1] / c),
+                                 float(sum[3 * i + 2] / c)};
+        }
+    };
+    mean(acc.color, out.color);
+    if (st.aov_albedo)
+        mean(acc.albedo, out.albedo);
+    if (st.aov_normal) {
+        mean(acc.normal, out.normal);
+        for (Vec3& n : out.normal.pixels)
+            if (length(n) > 0)
+                n = normalize(n);
+    }
+    if (st.aov_depth || st.aov_heat)
+        render_depth_heat(rs, cam, out, st.aov_depth, st.aov_heat);
+}
+
+struct TileRect {
+    int x0, y0, x1, y1;
+};
+
+TileRect tile_rect(const Camera& cam, const RenderSettings& st, std::size_t t) {
+    const int ts = std::max(4, st.tile_size), w = cam.width(), h = cam.height();
+    const int tiles_x = (w + ts - 1) / ts;
+    const int tx = int(t % std::size_t(tiles_x)), ty = int(t / std::size_t(tiles_x));
+    return {tx * ts, ty * ts, std::min(w, tx * ts + ts), std::min(h, ty * ts + ts)};
+}
+
 } // namespace
+
+std::size_t tile_count(const Camera& cam, const RenderSettings& st) {
+    const int ts = std::max(4, st.tile_size);
+    return std::size_t((cam.width() + ts - 1) / ts) * std::size_t((cam.height() + ts - 1) / ts);
+}
+
+TileData render_tile(const RenderScene& rs, const Camera& cam, const RenderSettings& st,
+                     std::size_t tile) {
+    const TileRect r = tile_rect(cam, st, tile);
+    Accum acc;
+    acc.w = r.x1 - r.x0;
+    acc.h = r.y1 - r.y0;
+    acc.ox = r.x0;
+    acc.oy = r.y0;
+    acc.image_w = cam.width();
+    acc.allocate(st.aov_albedo, st.aov_normal);
+    thread_local TileBuffers buffers;
+    TileTracer tracer(rs, cam, st, buffers);
+    TileData out;
+    out.tile = std::uint32_t(tile);
+    // The same pass schedule as render(), so every pixel sums the same samples in the same
+    // order and the assembled image is bit-identical to a single-process one.
+    const int spp = std::max(1, st.spp);
+    for (int pass = 0, done = 0; done < spp; ++pass) {
+        const int s1 = std::min(spp, done + pass_size(pass));
+        out.rays += tracer.run(r.x0, r.y0, r.x1, r.y1, done, s1, acc);
+        done = s1;
+    }
+    out.color = std::move(acc.color);
+    out.albedo = std::move(acc.albedo);
+    out.normal = std::move(acc.normal);
+    out.count = std::move(acc.count);
+    return out;
+}
+
+RenderResult assemble_tiles(const RenderScene& rs, const Camera& cam, const RenderSettings& st,
+                            const std::vector<TileData>& tiles) {
+    RenderResult out;
+    Accum acc;
+    acc.w = acc.image_w = cam.width();
+    acc.h = cam.height();
+    acc.allocate(st.aov_albedo, st.aov_normal);
+    for (const TileData& t : tiles) {
+        const TileRect r = tile_rect(cam, st, t.tile);
+        const int tw = r.x1 - r.x0;
+        for (int y = r.y0; y < r.y1; ++y)
+            for (int x = r.x0; x < r.x1; ++x) {
+                const std::size_t src =
+                    std::size_t(y - r.y0) * std::size_t(tw) + std::size_t(x - r.x0);
+                const std::size_t dst = std::size_t(y) * std::size_t(acc.w) + std::size_t(x);
+                acc.count[dst] = t.count[src];
+                for (int c = 0; c < 3; ++c) {
+                    acc.color[3 * dst + std::size_t(c)] = t.color[3 * src + std::size_t(c)];
+                    if (!acc.albedo.empty())
+                        acc.albedo[3 * dst + std::size_t(c)] = t.albedo[3 * src + std::size_t(c)];
+                    if (!acc.normal.empty())
+                        acc.normal[3 * dst + std::size_t(c)] = t.normal[3 * src + std::size_t(c)];
+                }
+            }
+        out.rays += t.rays;
+    }
+    resolve(rs, cam, st, acc, out);
+    out.samples = std::max(1, st.spp);
+    out.complete = out.pixels_rendered == acc.count.size();
+    return out;
+}
 
 RenderResult render(const RenderScene& rs, const Camera& cam, const RenderSettings& st) {
     RenderResult out;
@@ -369,14 +488,9 @@ RenderResult render(const RenderScene& rs, const Camera& cam, const RenderSettin
         return out;
     }
     Accum acc;
-    acc.w = w;
+    acc.w = acc.image_w = w;
     acc.h = h;
-    acc.color.assign(std::size_t(w) * std::size_t(h) * 3, 0.0);
-    acc.count.assign(std::size_t(w) * std::size_t(h), 0);
-    if (st.aov_albedo)
-        acc.albedo.assign(acc.color.size(), 0.0);
-    if (st.aov_normal)
-        acc.normal.assign(acc.color.size(), 0.0);
+    acc.allocate(st.aov_albedo, st.aov_normal);
     const int ts = std::max(4, st.tile_size);
     const int tiles_x = (w + ts - 1) / ts, tiles_y = (h + ts - 1) / ts;
     const std::size_t tiles = std::size_t(tiles_x) * std::size_t(tiles_y);
@@ -425,31 +539,7 @@ RenderResult render(const RenderScene& rs, const Camera& cam, const RenderSettin
     }
     out.samples = done;
     out.complete = done >= spp_target || (st.time_budget_s > 0 && !stop);
-    out.color = Image(w, h);
-    auto resolve = [&](const std::vector<double>& sum, Image& img) {
-        img = Image(w, h);
-        out.pixels_rendered = 0;
-        for (std::size_t i = 0; i < acc.count.size(); ++i) {
-            const double c = acc.count[i];
-            out.pixels_rendered += c > 0;
-            if (c > 0)
-                img.pixels[i] = {float(sum[3 * i] / c), float(sum[3 * i + 1] / c),
-                                 float(sum[3 * i + 2] / c)};
-        }
-    };
-    // A cancelled pass leaves some pixels with more samples than others: each pixel is the
-    // mean of its own samples, so the image is still unbiased everywhere it has any.
-    resolve(acc.color, out.color);
-    if (st.aov_albedo)
-        resolve(acc.albedo, out.albedo);
-    if (st.aov_normal) {
-        resolve(acc.normal, out.normal);
-        for (Vec3& n : out.normal.pixels)
-            if (length(n) > 0)
-                n = normalize(n);
-    }
-    if (st.aov_depth || st.aov_heat)
-        render_depth_heat(rs, cam, out, st.aov_depth, st.aov_heat);
+    resolve(rs, cam, st, acc, out);
     out.rays = rays.load();
     out.seconds = timer.elapsed_ms() / 1e3;
     return out;

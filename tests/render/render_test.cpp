@@ -242,6 +242,31 @@ TEST(Determinism, TheImageIsTheSameForAnyThreadCountAndChangesWithTheSeed) {
     EXPECT_GT(differ, one.color.pixels.size() / 2);
 }
 
+TEST(Determinism, TilesRenderedAnywhereAssembleIntoTheSameImage) {
+    // What the MPI driver relies on: tiles rendered separately, in any order, make the image
+    // render() makes, bit for bit.
+    Cornell c = cornell(37); // not a multiple of the tile size
+    RenderSettings st;
+    st.spp = 5;
+    st.aov_albedo = true;
+    const RenderResult whole = render(*c.scene, *c.camera, st);
+    std::vector<TileData> tiles;
+    const std::size_t n = tile_count(*c.camera, st);
+    EXPECT_EQ(n, 9u);
+    for (std::size_t t = n; t-- > 0;)
+        tiles.push_back(render_tile(*c.scene, *c.camera, st, t));
+    const RenderResult assembled = assemble_tiles(*c.scene, *c.camera, st, tiles);
+    ASSERT_EQ(assembled.color.pixels.size(), whole.color.pixels.size());
+    for (std::size_t i = 0; i < whole.color.pixels.size(); ++i) {
+        ASSERT_EQ(assembled.color.pixels[i], whole.color.pixels[i])
+            << "pixel " << i << ": " << assembled.color.pixels[i].x << " vs "
+            << whole.color.pixels[i].x;
+        ASSERT_EQ(assembled.albedo.pixels[i], whole.albedo.pixels[i]);
+    }
+    EXPECT_EQ(assembled.rays, whole.rays);
+    EXPECT_TRUE(assembled.complete);
+}
+
 TEST(Render, AovsTimeBudgetAndCancellation) {
     Cornell c = cornell(32);
     RenderSettings st;
@@ -392,6 +417,61 @@ TEST(Lights, SampledDensitiesMatchTheDensitiesMisUses) {
     }
     EXPECT_GT(area, 100);
     EXPECT_GT(env, 100);
+}
+
+TEST(Lights, EnvironmentMapIsImportanceSampledAndLookedUpConsistently) {
+    // A dark lat-long map with one bright patch: samples must crowd into the patch, and the
+    // density sample_light reports must be the one environment_pdf gives for that direction.
+    Image map(64, 32);
+    for (Vec3& p : map.pixels)
+        p = {0.05f, 0.05f, 0.05f};
+    for (int y = 8; y < 12; ++y)
+        for (int x = 40; x < 44; ++x)
+            map.at(x, y) = {200, 180, 150};
+    const std::string path = std::string(TT_BINARY_DIR) + "/env_test.pfm";
+    ASSERT_TRUE(write_image(path, map));
+    TriangleMesh tri;
+    tri.vertices = {{0, -1, 0}, {1, -1, 0}, {0, -1, 1}};
+    tri.triangles = {{0, 1, 2}};
+    SceneDesc d = single_mesh(tri, MaterialDesc::named("m"));
+    d.environment = EnvironmentDesc{{1, 1, 1}, path, 1, 30};
+    auto rs = RenderScene::build(d);
+    ASSERT_TRUE(rs);
+    ASSERT_TRUE(rs->warnings().empty());
+    SurfacePoint sp;
+    sp.p = {0, 0, 0};
+    sp.ng = sp.ns = {0, 1, 0};
+    Pcg32 rng(5);
+    int bright = 0, n = 0;
+    for (int i = 0; i < 4000; ++i) {
+        LightSample ls;
+        if (!rs->sample_light(sp, rng.next_float(), rng.next_float(), rng.next_float(), ls))
+            continue;
+        ++n;
+        EXPECT_NEAR(rs->environment_pdf(ls.wi), ls.pdf, 1e-3f * ls.pdf);
+        EXPECT_EQ(rs->environment(ls.wi), ls.li);
+        bright += ls.li.x > 100;
+    }
+    EXPECT_GT(n, 3900);
+    EXPECT_GT(bright, n * 9 / 10); // the patch holds > 99% of the power
+    // Importance sampling is unbiased: the mean of li / pdf estimates the integral of the map
+    // over the sphere, which for a lat-long map is the sum of each pixel's value times its
+    // solid angle, dphi * (cos theta0 - cos theta1). (The triangle light is also sampled, so
+    // only environment samples count, divided by their selection probability's share.)
+    double exact = 0;
+    for (int y = 0; y < 32; ++y)
+        for (int x = 0; x < 64; ++x)
+            exact += luminance(map.at(x, y)) * (2 * kPi / 64) *
+                     (std::cos(kPi * y / 32) - std::cos(kPi * (y + 1) / 32));
+    double is = 0;
+    const int samples = 20000;
+    for (int i = 0; i < samples; ++i) {
+        LightSample ls;
+        if (rs->sample_light(sp, rng.next_float(), rng.next_float(), rng.next_float(), ls) &&
+            !std::isfinite(ls.dist))
+            is += luminance(ls.li) / ls.pdf / samples;
+    }
+    EXPECT_NEAR(is / exact, 1.0, 0.02);
 }
 
 } // namespace

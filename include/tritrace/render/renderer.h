@@ -14,6 +14,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace tritrace {
 
@@ -61,6 +62,23 @@ struct RenderResult {
 /// Renders `scene` through `camera`. Cancelled before the first pass completed, `color` holds
 /// the pixels of the tiles that did finish (black elsewhere) and samples is 0.
 RenderResult render(const RenderScene& scene, const Camera& camera, const RenderSettings& settings);
+
+/// One tile of the image, rendered with every sample: per-pixel sums (3 per pixel, row-major
+/// in the tile) and sample counts, for distributing a render over processes (MPI).
+struct TileData {
+    std::uint32_t tile = 0;
+    std::vector<double> color, albedo, normal; ///< albedo/normal only with those AOVs
+    std::vector<std::uint32_t> count;
+    std::uint64_t rays = 0;
+};
+/// How many tiles the image has (settings.tile_size squares, row-major).
+std::size_t tile_count(const Camera& camera, const RenderSettings& settings);
+/// Renders all samples of tile `tile` on the calling thread (no time budget, no callbacks).
+TileData render_tile(const RenderScene& scene, const Camera& camera, const RenderSettings& settings,
+                     std::size_t tile);
+/// The image from every tile: bit-identical to render() with the same settings.
+RenderResult assemble_tiles(const RenderScene& scene, const Camera& camera,
+                            const RenderSettings& settings, const std::vector<TileData>& tiles);
 
 /// Exposure (2^ev) and a tone curve: the display image for 8-bit formats. Linear clamps.
 Image tone_map(const Image& linear, ToneMap op, float exposure_ev);
