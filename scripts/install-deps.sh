@@ -5,7 +5,8 @@
 set -euo pipefail
 packages=(git cmake ninja-build g++ clang clang-format libclang-rt-14-dev llvm-14 libtbb-dev libfmt-dev libcli11-dev libstb-dev
           nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-          python3 python3-dev python3-numpy python3-pytest pybind11-dev)
+          python3 python3-dev python3-numpy python3-pytest pybind11-dev libopenexr-dev libtinygltf-dev
+          libopenmpi-dev openmpi-bin)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libembree-dev linux-perf blender)
 fi

@@ -25,13 +25,13 @@ ctest --test-dir build --output-on-failure -j"$jobs"
 TT_SIMD=scalar ctest --test-dir build --output-on-failure -j"$jobs"
 
 CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DTT_WERROR=ON \
-  -DTT_SANITIZE=address,undefined -DTT_BUILD_BENCH=OFF -DTT_PYTHON=OFF
+  -DTT_SANITIZE=address,undefined -DTT_BUILD_BENCH=OFF -DTT_PYTHON=OFF -DTT_MPI=OFF
 cmake --build build-asan
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
 
 CXX=clang++ cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTT_SANITIZE=thread \
-  -DTT_BUILD_BENCH=OFF -DTT_PYTHON=OFF
+  -DTT_BUILD_BENCH=OFF -DTT_PYTHON=OFF -DTT_MPI=OFF
 cmake --build build-tsan --target robustness_test
 TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/robustness_test --gtest_filter='Concurrency*'
 

@@ -43,3 +43,11 @@ tt_test(robustness_test SOURCES accel/robustness_test.cpp)
 tt_test(scene_test SOURCES scene/multi_hit_test.cpp)
 tt_test(render_test SOURCES render/render_test.cpp)
 tt_test(scene_loader_test SOURCES io/scene_loader_test.cpp)
+
+# MPI: a 2-rank mpirun on localhost against the single-process output (when MPI was found).
+if(TARGET MPI::MPI_CXX AND MPIEXEC_EXECUTABLE)
+  add_test(NAME mpi_two_ranks COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh
+           $<TARGET_FILE:tritrace_cli> ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}
+           ${CMAKE_CURRENT_BINARY_DIR}/mpi_test)
+  set_tests_properties(mpi_two_ranks PROPERTIES LABELS quick TIMEOUT 300 RUN_SERIAL ON)
+endif()

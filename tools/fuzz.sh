@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
 CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTT_FUZZ=ON \
-  -DTT_SANITIZE=address,undefined,fuzzer-no-link -DTT_BUILD_TESTS=OFF -DTT_BUILD_BENCH=OFF >/dev/null
+  -DTT_SANITIZE=address,undefined,fuzzer-no-link -DTT_BUILD_TESTS=OFF -DTT_BUILD_BENCH=OFF \
+  -DTT_PYTHON=OFF -DTT_MPI=OFF >/dev/null
 cmake --build build-fuzz --target fuzz_obj fuzz_ply fuzz_rays fuzz_scene
 mkdir -p build-fuzz/artifacts
 for target in obj ply rays scene; do

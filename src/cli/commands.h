@@ -27,6 +27,7 @@ struct AccelArgs {
     unsigned threads = 0;             ///< 0 = all hardware threads
     std::string bvh_cache;            ///< --bvh-cache FILE
     std::size_t max_input_mb = 16384; ///< --max-input-mb: larger scene or ray files are refused
+    double mpi_timeout = 600;         ///< --mpi-timeout: seconds a rank may stay silent under MPI
 
     std::size_t max_input_bytes() const { return max_input_mb << 20; }
 };

@@ -1,11 +1,15 @@
 // SPDX-License-Identifier: MIT
 // The `tritrace` command-line tool: option parsing and dispatch to the subcommands.
 #include "commands.h"
+#if defined(TT_HAVE_MPI)
+#include "mpi_driver.h"
+#endif
 
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
 #include <cstdio>
+#include <optional>
 
 int main(int argc, char** argv) {
     using namespace tritrace::cli;
@@ -45,13 +49,27 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "Run 'tritrace --help' (or 'tritrace SUBCOMMAND --help') for usage.\n");
         return kExitUsage;
     }
-    try {
-        if (render_cmd->parsed()) {
-            render.given = [render_cmd](const std::string& name) {
-                return render_cmd->count(name) > 0;
-            };
-            return run_render(render);
+    render.given = [render_cmd](const std::string& name) { return render_cmd->count(name) > 0; };
+#if defined(TT_HAVE_MPI)
+    // Under mpirun with more than one rank, render and trace share the work across ranks.
+    std::optional<mpi::Session> session;
+    if (mpi::launched_by_mpi() && (render_cmd->parsed() || trace_cmd->parsed())) {
+        session.emplace(&argc, &argv);
+        if (session->size() > 1) {
+            try {
+                return render_cmd->parsed()
+                           ? mpi::run_render(*session, render, render.accel.mpi_timeout)
+                           : mpi::run_trace(*session, trace, trace.accel.mpi_timeout);
+            } catch (const std::exception& e) {
+                fmt::print(stderr, "tritrace: rank {}: error: {}\n", session->rank(), e.what());
+                return kExitFailure;
+            }
         }
+    }
+#endif
+    try {
+        if (render_cmd->parsed())
+            return run_render(render);
         if (trace_cmd->parsed())
             return run_trace(trace);
         if (rays_cmd->parsed())

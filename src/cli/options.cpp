@@ -74,6 +74,11 @@ void add_accel_options(CLI::App& app, AccelArgs& a) {
                    "there")
         ->type_name("FILE");
     add_max_input_option(app, a.max_input_mb);
+    app.add_option("--mpi-timeout", a.mpi_timeout,
+                   "Under mpirun: seconds any rank may take to load or stay silent before the "
+                   "job is stopped")
+        ->check(CLI::Range(1.0, 1e6))
+        ->capture_default_str();
 }
 
 void add_camera_options(CLI::App& app, CameraArgs& c, const char* what) {

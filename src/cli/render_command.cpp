@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // `tritrace render`: load the scene, build, render with the chosen integrator, write atomically.
 #include "commands.h"
+#include "render_job.h"
 
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
@@ -129,31 +130,30 @@ Image displayable_aov(const std::string& name, const Image& img) {
 
 } // namespace
 
-int run_render(const RenderArgs& args) {
-    RenderArgs a = args;
+int prepare_render(const RenderArgs& args, PreparedRender& job, bool verbose) {
+    const RenderArgs& a = args;
     Timer load_timer;
     std::string settings;
     auto desc = load_scene_desc(a.scene, LoadLimits{a.accel.max_input_bytes()}, &settings);
     if (!desc)
         return report(desc.error());
-    RenderOptions ro = options_from(a);
-    if (auto e = apply_scene_settings(settings, a.scene, ro, [&](const std::string& key) {
+    job.ro = options_from(a);
+    if (auto e = apply_scene_settings(settings, a.scene, job.ro, [&](const std::string& key) {
             std::string flag = "--" + key;
             std::replace(flag.begin(), flag.end(), '_', '-');
             return a.given(flag);
         }))
         return report(*e);
-    const double load_ms = load_timer.elapsed_ms();
+    job.load_ms = load_timer.elapsed_ms();
     SceneOptions opt;
     opt.accel = parse_accel_kind(a.accel.accel).value_or(AccelKind::Bvh);
     opt.kernel = parse_kernel_kind(a.accel.kernel).value_or(KernelKind::Watertight);
     opt.bvh_cache = a.accel.bvh_cache;
-    std::optional<RenderScene> rs;
     std::optional<Error> build_error;
     with_thread_limit(a.accel.threads, [&] {
         auto built = RenderScene::build(*desc, opt);
         if (built)
-            rs.emplace(std::move(*built));
+            job.rs.emplace(std::move(*built));
         else
             build_error = built.error();
     });
@@ -161,56 +161,47 @@ int run_render(const RenderArgs& args) {
         build_error->path = a.scene;
         return report(*build_error);
     }
-    for (const std::string& w : rs->warnings())
-        fmt::print(stderr, "tritrace: warning: {}\n", w);
-    if (rs->default_lighting() && ro.integrator != "headlight" && !a.quiet)
-        fmt::print(stderr,
-                   "tritrace: note: the scene has no lights; using a default sky and sun\n");
-    if (!opt.bvh_cache.empty() && !rs->geometry().bvh_cache_status().empty())
-        fmt::print(stderr, "tritrace: BVH cache {}: {}\n", opt.bvh_cache,
-                   rs->geometry().bvh_cache_status());
-
-    std::optional<Camera> camera;
+    if (verbose) {
+        for (const std::string& w : job.rs->warnings())
+            fmt::print(stderr, "tritrace: warning: {}\n", w);
+        if (job.rs->default_lighting() && job.ro.integrator != "headlight" && !a.quiet)
+            fmt::print(stderr,
+                       "tritrace: note: the scene has no lights; using a default sky and sun\n");
+        if (!opt.bvh_cache.empty() && !job.rs->geometry().bvh_cache_status().empty())
+            fmt::print(stderr, "tritrace: BVH cache {}: {}\n", opt.bvh_cache,
+                       job.rs->geometry().bvh_cache_status());
+    }
     try {
-        camera.emplace(make_camera(*rs, ro));
+        job.camera.emplace(make_camera(*job.rs, job.ro));
     } catch (const std::invalid_argument& e) {
         fmt::print(stderr, "tritrace: error: {}\n", e.what());
         return kExitUsage;
     }
-    RenderSettings st = make_settings(ro);
-    ProgressPrinter printer(!a.quiet, ::isatty(STDERR_FILENO) != 0);
-    st.progress = [&](const RenderProgress& p) { printer.update(p); };
-    st.cancelled = [] { return g_interrupted.load(std::memory_order_relaxed); };
-    g_interrupted = false;
-    auto previous = std::signal(SIGINT, on_sigint);
-    RenderResult result;
-    with_thread_limit(a.accel.threads, [&] { result = render(*rs, *camera, st); });
-    std::signal(SIGINT, previous);
-    printer.finish();
-    const bool interrupted = g_interrupted.load();
-    if (interrupted && result.pixels_rendered == 0) {
-        fmt::print(stderr, "tritrace: interrupted before any pixel was done; {} left unchanged\n",
-                   a.output);
-        return kExitInterrupted;
-    }
+    job.st = make_settings(job.ro);
+    return 0;
+}
 
+int write_render(const RenderArgs& a, const PreparedRender& job, const RenderResult& result,
+                 bool interrupted, int ranks) {
+    const RenderOptions& ro = job.ro;
+    const RenderSettings& st = job.st;
+    const Camera& cam = *job.camera;
     const std::string ext = lower_ext(a.output);
     const bool display = ext == ".png" || ext == ".ppm";
     const ToneMap tm = parse_tonemap(ro.tonemap).value_or(ToneMap::Aces);
-    const Image out = display && st.integrator != Integrator::Headlight
-                          ? tone_map(result.color, tm, ro.exposure)
-                      : display ? result.color
-                                : tone_map(result.color, ToneMap::Linear, 0);
-    Image linear_out;
-    if (!display) { // float formats: exposure only, no curve, no clamp
-        linear_out = result.color;
+    Image out;
+    if (display) // 8-bit: exposure and the tone curve (the headlight shader's values are final)
+        out = st.integrator != Integrator::Headlight ? tone_map(result.color, tm, ro.exposure)
+                                                     : result.color;
+    else { // float formats: exposure only, no curve, no clamp
+        out = result.color;
         const float s = std::exp2(ro.exposure);
-        for (Vec3& p : linear_out.pixels)
+        for (Vec3& p : out.pixels)
             p = p * s;
     }
-    if (auto w = write_image(a.output, display ? out : linear_out); !w)
+    if (auto w = write_image(a.output, out); !w)
         return report(w.error());
-    std::vector<std::string> written{a.output};
+    std::vector<std::string> written;
     const std::filesystem::path base = std::filesystem::path(a.output);
     for (const auto& [name, img] : {std::pair<std::string, const Image*>{"albedo", &result.albedo},
                                     {"normal", &result.normal},
@@ -224,16 +215,16 @@ int run_render(const RenderArgs& args) {
             return report(w.error());
         written.push_back(p.string());
     }
-    const double pixels = double(camera->width()) * camera->height();
+    const double pixels = double(cam.width()) * cam.height();
     const nlohmann::json report_line = {
-        {"triangles", rs->geometry().mesh().triangle_count()},
-        {"width", camera->width()},
-        {"height", camera->height()},
+        {"triangles", job.rs->geometry().mesh().triangle_count()},
+        {"width", cam.width()},
+        {"height", cam.height()},
         {"integrator", ro.integrator},
         {"spp", result.samples},
-        {"lights", rs->light_count()},
-        {"load_ms", load_ms},
-        {"build_ms", rs->geometry().build_ms()},
+        {"lights", job.rs->light_count()},
+        {"load_ms", job.load_ms},
+        {"build_ms", job.rs->geometry().build_ms()},
         {"render_ms", result.seconds * 1e3},
         {"rays", result.rays},
         {"mrays_per_s", result.seconds > 0 ? double(result.rays) / result.seconds / 1e6 : 0.0},
@@ -241,9 +232,10 @@ int run_render(const RenderArgs& args) {
          result.seconds > 0 ? pixels * result.samples / result.seconds / 1e6 : 0.0},
         {"accel", a.accel.accel},
         {"kernel", a.accel.kernel},
+        {"ranks", ranks},
         {"complete", !interrupted},
         {"output", a.output},
-        {"aov_outputs", std::vector<std::string>(written.begin() + 1, written.end())}};
+        {"aov_outputs", written}};
     fmt::print("{}\n", report_line.dump());
     if (interrupted) {
         fmt::print(stderr,
@@ -253,6 +245,35 @@ int run_render(const RenderArgs& args) {
         return kExitInterrupted;
     }
     return 0;
+}
+
+ProgressFn make_progress_printer(bool quiet) {
+    auto printer = std::make_shared<ProgressPrinter>(!quiet, ::isatty(STDERR_FILENO) != 0);
+    return {[printer](const RenderProgress& p) { printer->update(p); },
+            [printer] { printer->finish(); }};
+}
+
+int run_render(const RenderArgs& a) {
+    PreparedRender job;
+    if (int code = prepare_render(a, job, true))
+        return code;
+    RenderSettings st = job.st;
+    ProgressFn progress = make_progress_printer(a.quiet);
+    st.progress = progress.update;
+    st.cancelled = [] { return g_interrupted.load(std::memory_order_relaxed); };
+    g_interrupted = false;
+    auto previous = std::signal(SIGINT, on_sigint);
+    RenderResult result;
+    with_thread_limit(a.accel.threads, [&] { result = render(*job.rs, *job.camera, st); });
+    std::signal(SIGINT, previous);
+    progress.finish();
+    const bool interrupted = g_interrupted.load();
+    if (interrupted && result.pixels_rendered == 0) {
+        fmt::print(stderr, "tritrace: interrupted before any pixel was done; {} left unchanged\n",
+                   a.output);
+        return kExitInterrupted;
+    }
+    return write_render(a, job, result, interrupted, 1);
 }
 
 } // namespace tritrace::cli
