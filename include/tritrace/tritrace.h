@@ -23,8 +23,11 @@
 #include <tritrace/geometry/kernels.h>
 #include <tritrace/io/mesh_io.h>
 #include <tritrace/io/ray_file.h>
+#include <tritrace/io/scene_io.h>
 #include <tritrace/render/camera.h>
 #include <tritrace/render/headlight.h>
 #include <tritrace/render/image.h>
 #include <tritrace/render/ray_sets.h>
+#include <tritrace/render/render_options.h>
+#include <tritrace/render/renderer.h>
 #include <tritrace/scene/scene.h>

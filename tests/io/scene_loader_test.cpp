@@ -169,6 +169,27 @@ TEST(Gltf, NodesMaterialsCameraAndLights) {
     EXPECT_NE(bad.error().message.find("no triangle meshes"), std::string::npos);
 }
 
+TEST(Gltf, EmbeddedTexturesAreDecodedWithTheirSampler) {
+    auto d = load_scene_desc(kData + "textured.gltf");
+    ASSERT_TRUE(d) << d.error().to_string();
+    const MaterialDesc& m = d->materials[d->meshes[0].materials[0]];
+    ASSERT_GE(m.base_color_texture, 0);
+    const TextureDesc& td = d->textures[std::size_t(m.base_color_texture)];
+    EXPECT_FALSE(td.encoded.empty());
+    EXPECT_EQ(td.wrap, TextureDesc::Wrap::Clamp);
+    EXPECT_TRUE(td.srgb);
+    auto rs = RenderScene::build(*d);
+    ASSERT_TRUE(rs);
+    EXPECT_TRUE(rs->warnings().empty());
+    // The first corner has glTF uv (0, 0): the top-left texel (red), times the factor (1, .5, 0).
+    SurfacePoint sp;
+    sp.material = d->meshes[0].materials[0];
+    sp.uv = {0.0f, 1.0f}; // v flipped on load
+    const Vec3 c = rs->base_color(sp);
+    EXPECT_NEAR(c.x, 1.0f, 1e-5f);
+    EXPECT_NEAR(c.y, 0.0f, 1e-5f);
+}
+
 TEST(JsonScene, ObjectsTransformsMaterialsAndSettings) {
     std::string settings;
     auto d = load_scene_desc(kData + "scene.json", {}, &settings);

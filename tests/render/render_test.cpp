@@ -347,19 +347,25 @@ TEST_P(BsdfSampling, WeightsMatchEvalAndTheDensityIntegratesToAtMostOne) {
             // Energy: the weight of a passive BSDF never exceeds 1 per channel... on average.
             pdf_mass += 1;
         }
-        // Uniform sphere estimate of the pdf's integral: at most 1 (some samples fail). Too
-        // noisy for narrow lobes, which the weight check above covers.
+        // The pdf's integral over the sphere by an equal-area quadrature (z and phi uniform):
+        // at most 1 (some samples fail). Narrow lobes need a finer grid than this; the weight
+        // check above covers them.
         if (c.roughness < 0.3f)
             continue;
         double integral = 0;
-        for (int i = 0; i < N; ++i) {
-            const Vec3 wi = sample_uniform_sphere(rng.next_float(), rng.next_float());
-            float pdf;
-            b.eval(wo, wi, pdf);
-            integral += pdf * 4 * kPi / N;
-        }
-        EXPECT_LE(integral, 1.03) << c.name << " cos_o " << cos_o;
-        EXPECT_GT(integral, 0.5 * ok / N) << c.name << " cos_o " << cos_o;
+        const int nz = 400, nphi = 800;
+        for (int iz = 0; iz < nz; ++iz)
+            for (int ip = 0; ip < nphi; ++ip) {
+                const float z = -1 + 2 * (float(iz) + 0.5f) / nz;
+                const float phi = 2 * kPi * (float(ip) + 0.5f) / nphi;
+                const float r = std::sqrt(std::max(0.0f, 1 - z * z));
+                float pdf;
+                b.eval(wo, f.to_world({r * std::cos(phi), r * std::sin(phi), z}), pdf);
+                integral += double(pdf) * 4 * kPi / (double(nz) * nphi);
+            }
+        EXPECT_LE(integral, 1.01) << c.name << " cos_o " << cos_o;
+        // The fraction of successful samples estimates the same integral.
+        EXPECT_NEAR(integral, double(ok) / N, 0.02) << c.name << " cos_o " << cos_o;
         (void)pdf_mass;
     }
 }

@@ -162,6 +162,18 @@ binc = blob + b"\0" * (-len(blob) % 4)
 body = struct.pack("<I4s", len(js), b"JSON") + js + struct.pack("<I4s", len(binc), b"BIN\0") + binc
 open("triangle.glb", "wb").write(struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body)
 
+# The triangle again with an embedded PNG base-colour texture (a bufferView image) and a sampler.
+g3 = json.loads(json.dumps(gltf))
+tex = open("checker.png", "rb").read()
+blob3 = blob + tex + b"\0" * (-len(tex) % 4)
+g3["buffers"] = [{"byteLength": len(blob3), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob3).decode()}]
+g3["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(tex)})
+g3["images"] = [{"bufferView": 4, "mimeType": "image/png"}]
+g3["samplers"] = [{"wrapS": 33071, "wrapT": 33071}]
+g3["textures"] = [{"source": 0, "sampler": 0}]
+g3["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+open("textured.gltf", "w").write(json.dumps(g3, indent=1))
+
 json.dump({
     "camera": {"eye": [0, 1, 6], "target": [0, 0.5, 0], "fov": 35},
     "environment": {"color": [0.1, 0.2, 0.3], "strength": 2},
