@@ -35,3 +35,5 @@ def test_render_settings_and_aovs():
         tritrace.render(SOURCE_DIR / "no_such_scene.json")
     with pytest.raises(ValueError, match="eye"):
         tritrace.render(CORNELL, eye=[1, 2])
+    with pytest.raises(ValueError, match="too large"):
+        tritrace.render(CORNELL, width=65536, height=65536)

@@ -69,6 +69,17 @@ def test_bad_meshes_raise(vertices, faces, error, match):
         tritrace.Scene(vertices, faces)
 
 
+def test_empty_scene_misses_everything():
+    s = tritrace.Scene(np.zeros((0, 3)), np.zeros((0, 3), dtype=int))
+    h = s.intersect(np.zeros((4, 3)), [0, 0, 1])
+    assert not h.hit.any() and np.isinf(h.t).all()
+    assert not s.occluded(np.zeros((4, 3)), [0, 0, 1]).any()
+    assert s.intersect_all(np.zeros((4, 3)), [0, 0, 1]).counts.sum() == 0
+    assert not s.contains(np.zeros((4, 3))).any()
+    # Zero rays are fine too.
+    assert len(tritrace.Scene(*box_mesh()).intersect(np.zeros((0, 3)), np.zeros((0, 3)))) == 0
+
+
 def test_bad_options_raise():
     v, f = box_mesh()
     with pytest.raises(ValueError, match="accel must be"):

@@ -253,38 +253,114 @@ private:
         }
     };
 
-    Expected<View> view(int accessor, const char* what) const {
-        if (accessor < 0 || std::size_t(accessor) >= m_.accessors.size())
-            return fail(std::string(what) + ": accessor " + std::to_string(accessor) +
-                        " does not exist");
-        const auto& a = m_.accessors[std::size_t(accessor)];
-        if (a.sparse.isSparse)
-            return fail(std::string(what) + ": sparse accessors are not supported");
-        if (a.bufferView < 0 || std::size_t(a.bufferView) >= m_.bufferViews.size())
-            return fail(std::string(what) + ": accessor " + std::to_string(accessor) +
-                        " has no buffer view");
-        const auto& bv = m_.bufferViews[std::size_t(a.bufferView)];
+    /// A strided view of `count` elements in buffer view `bv_index` at `offset`.
+    Expected<View> raw_view(int bv_index, std::size_t offset, std::size_t count, int ctype,
+                            int components, bool normalized, const std::string& what) const {
+        if (bv_index < 0 || std::size_t(bv_index) >= m_.bufferViews.size())
+            return fail(what + ": buffer view " + std::to_string(bv_index) + " does not exist");
+        const auto& bv = m_.bufferViews[std::size_t(bv_index)];
         if (bv.buffer < 0 || std::size_t(bv.buffer) >= m_.buffers.size())
-            return fail(std::string(what) + ": buffer view without a buffer");
+            return fail(what + ": buffer view without a buffer");
         const auto& buf = m_.buffers[std::size_t(bv.buffer)].data;
         View v;
-        v.type = a.componentType;
-        v.components = tinygltf::GetNumComponentsInType(std::uint32_t(a.type));
-        const int csize = tinygltf::GetComponentSizeInBytes(std::uint32_t(a.componentType));
-        if (v.components <= 0 || csize <= 0)
-            return fail(std::string(what) + ": bad accessor type");
-        const std::size_t elem = std::size_t(v.components) * std::size_t(csize);
+        v.type = ctype;
+        v.components = components;
+        const int csize = tinygltf::GetComponentSizeInBytes(std::uint32_t(ctype));
+        if (components <= 0 || csize <= 0)
+            return fail(what + ": bad accessor type");
+        const std::size_t elem = std::size_t(components) * std::size_t(csize);
         v.stride = bv.byteStride ? bv.byteStride : elem;
-        v.count = a.count;
-        v.normalized = a.normalized;
-        const std::size_t begin = bv.byteOffset + a.byteOffset;
-        const std::size_t need = v.count ? (v.count - 1) * v.stride + elem : 0;
-        if (begin > buf.size() || need > buf.size() - begin ||
-            bv.byteOffset + bv.byteLength > buf.size())
-            return fail(std::string(what) + ": accessor " + std::to_string(accessor) +
-                        " reaches past the end of its buffer");
+        v.count = count;
+        v.normalized = normalized;
+        const std::size_t begin = bv.byteOffset + offset;
+        const std::size_t need = count ? (count - 1) * v.stride + elem : 0;
+        if (bv.byteOffset > buf.size() || bv.byteLength > buf.size() - bv.byteOffset ||
+            begin > buf.size() || need > buf.size() - begin)
+            return fail(what + " reaches past the end of its buffer");
         v.data = buf.data() + begin;
         return v;
+    }
+
+    const tinygltf::Accessor* accessor(int index) const {
+        return index >= 0 && std::size_t(index) < m_.accessors.size()
+                   ? &m_.accessors[std::size_t(index)]
+                   : nullptr;
+    }
+
+    /// Accessor `index` as floats (`components` per element; normalized integers mapped to
+    /// [0, 1] or [-1, 1]), with sparse substitutions applied and an accessor without a buffer
+    /// view read as zeros, as the specification says.
+    Expected<std::vector<float>> floats(int index, int& components, const std::string& what) const {
+        const tinygltf::Accessor* a = accessor(index);
+        if (!a)
+            return fail(what + ": accessor " + std::to_string(index) + " does not exist");
+        components = tinygltf::GetNumComponentsInType(std::uint32_t(a->type));
+        if (components <= 0 || components > 16)
+            return fail(what + ": bad accessor type");
+        const std::size_t count = a->count;
+        if (count > (std::size_t(1) << 31))
+            return fail(what + ": accessor too large");
+        std::vector<float> out(count * std::size_t(components), 0.0f);
+        if (a->bufferView >= 0) {
+            auto v = raw_view(a->bufferView, a->byteOffset, count, a->componentType, components,
+                              a->normalized, what + " (accessor " + std::to_string(index) + ")");
+            if (!v)
+                return v.error();
+            for (std::size_t i = 0; i < count; ++i)
+                for (int c = 0; c < components; ++c)
+                    out[i * std::size_t(components) + std::size_t(c)] = v->component(i, c);
+        }
+        if (a->sparse.isSparse) {
+            const std::size_t n = std::size_t(std::max(0, a->sparse.count));
+            auto iv =
+                raw_view(a->sparse.indices.bufferView,
+                         std::size_t(std::max(0, a->sparse.indices.byteOffset)), n,
+                         a->sparse.indices.componentType, 1, false, what + " (sparse indices)");
+            if (!iv)
+                return iv.error();
+            auto vv = raw_view(
+                a->sparse.values.bufferView, std::size_t(std::max(0, a->sparse.values.byteOffset)),
+                n, a->componentType, components, a->normalized, what + " (sparse values)");
+            if (!vv)
+                return vv.error();
+            for (std::size_t k = 0; k < n; ++k) {
+                const std::uint32_t i = iv->index(k);
+                if (i >= count)
+                    return fail(what + ": sparse index " + std::to_string(i) + " out of range");
+                for (int c = 0; c < components; ++c)
+                    out[std::size_t(i) * std::size_t(components) + std::size_t(c)] =
+                        vv->component(k, c);
+            }
+        }
+        return out;
+    }
+
+    Expected<std::vector<std::uint32_t>> index_list(int index, const std::string& what) const {
+        const tinygltf::Accessor* a = accessor(index);
+        if (!a)
+            return fail(what + ": index accessor " + std::to_string(index) + " does not exist");
+        if (a->componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+            a->componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+            a->componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+            return fail(what + ": indices must be unsigned integers");
+        if (a->sparse.isSparse || a->bufferView < 0) {
+            int comps = 0;
+            auto f = floats(index, comps, what);
+            if (!f)
+                return f.error();
+            std::vector<std::uint32_t> out(f->size());
+            for (std::size_t i = 0; i < out.size(); ++i)
+                out[i] = std::uint32_t((*f)[i]);
+            return out;
+        }
+        auto v = raw_view(a->bufferView, a->byteOffset, a->count, a->componentType, 1, false,
+                          what + " (indices)");
+        if (!v)
+            return v.error();
+        std::vector<std::uint32_t> out(a->count);
+        for (std::size_t i = 0; i < out.size(); ++i)
+            out[i] = v->index(i);
+        return out;
     }
 
     std::optional<Error> mesh_instance(int mesh_index, const Affine& world) {
@@ -293,9 +369,10 @@ private:
         const auto& gm = m_.meshes[std::size_t(mesh_index)];
         for (std::size_t pi = 0; pi < gm.primitives.size(); ++pi) {
             const auto& prim = gm.primitives[pi];
-            if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) {
+            if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+                prim.mode != TINYGLTF_MODE_TRIANGLE_FAN && prim.mode != -1) {
                 out_.warnings.push_back(path_ + ": mesh '" + gm.name + "' primitive " +
-                                        std::to_string(pi) + " is not triangles; skipped");
+                                        std::to_string(pi) + " is points or lines; skipped");
                 continue;
             }
             // One MeshDesc per (mesh, primitive), shared by every node that uses it.
@@ -321,69 +398,83 @@ private:
         auto pos_it = prim.attributes.find("POSITION");
         if (pos_it == prim.attributes.end())
             return fail(what + " has a primitive without POSITION");
-        auto pos = view(pos_it->second, what.c_str());
+        int pc = 0;
+        auto pos = floats(pos_it->second, pc, what + " POSITION");
         if (!pos)
             return pos.error();
-        if (pos->components != 3 || pos->type != TINYGLTF_COMPONENT_TYPE_FLOAT)
-            return fail(what + ": POSITION must be float VEC3");
+        if (pc != 3)
+            return fail(what + ": POSITION must be VEC3");
+        const std::size_t nv = pos->size() / 3;
         MeshDesc d;
         d.name = gm.name;
-        d.mesh.vertices.resize(pos->count);
-        for (std::size_t i = 0; i < pos->count; ++i) {
-            d.mesh.vertices[i] = {pos->component(i, 0), pos->component(i, 1), pos->component(i, 2)};
+        d.mesh.vertices.resize(nv);
+        for (std::size_t i = 0; i < nv; ++i) {
+            d.mesh.vertices[i] = {(*pos)[3 * i], (*pos)[3 * i + 1], (*pos)[3 * i + 2]};
             if (!is_finite(d.mesh.vertices[i]))
                 return fail(what + ": non-finite POSITION " + std::to_string(i));
         }
         std::vector<std::uint32_t> idx;
         if (prim.indices >= 0) {
-            auto iv = view(prim.indices, what.c_str());
-            if (!iv)
-                return iv.error();
-            idx.resize(iv->count);
-            for (std::size_t i = 0; i < iv->count; ++i) {
-                idx[i] = iv->index(i);
-                if (idx[i] >= pos->count)
-                    return fail(what + ": index " + std::to_string(idx[i]) + " out of range (" +
-                                std::to_string(pos->count) + " vertices)");
-            }
+            auto il = index_list(prim.indices, what);
+            if (!il)
+                return il.error();
+            idx = std::move(*il);
+            for (std::uint32_t i : idx)
+                if (i >= nv)
+                    return fail(what + ": index " + std::to_string(i) + " out of range (" +
+                                std::to_string(nv) + " vertices)");
         } else {
-            idx.resize(pos->count);
+            idx.resize(nv);
             for (std::size_t i = 0; i < idx.size(); ++i)
                 idx[i] = std::uint32_t(i);
+        }
+        // Strips and fans to a triangle list (every other strip triangle flipped to keep the
+        // winding).
+        if (prim.mode == TINYGLTF_MODE_TRIANGLE_STRIP || prim.mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+            std::vector<std::uint32_t> list;
+            for (std::size_t i = 0; i + 2 < idx.size(); ++i) {
+                if (prim.mode == TINYGLTF_MODE_TRIANGLE_FAN)
+                    list.insert(list.end(), {idx[0], idx[i + 1], idx[i + 2]});
+                else if (i % 2 == 0)
+                    list.insert(list.end(), {idx[i], idx[i + 1], idx[i + 2]});
+                else
+                    list.insert(list.end(), {idx[i + 1], idx[i], idx[i + 2]});
+            }
+            idx = std::move(list);
         }
         const std::size_t tris = idx.size() / 3;
         d.mesh.triangles.resize(tris);
         for (std::size_t t = 0; t < tris; ++t)
             d.mesh.triangles[t] = {idx[3 * t], idx[3 * t + 1], idx[3 * t + 2]};
+        // Per-vertex attributes, expanded per corner.
         auto corners = [&](const char* name, int want, auto&& store) -> std::optional<Error> {
             auto it = prim.attributes.find(name);
             if (it == prim.attributes.end())
                 return std::nullopt;
-            auto v = view(it->second, (what + " " + name).c_str());
+            int comps = 0;
+            auto v = floats(it->second, comps, what + " " + name);
             if (!v)
                 return v.error();
-            if (v->count < pos->count || v->components < want)
+            if (v->size() / std::size_t(std::max(comps, 1)) < nv || comps < want)
                 return fail(what + ": " + name + " has too few entries");
             for (std::size_t c = 0; c < 3 * tris; ++c)
-                store(*v, c, idx[c]);
+                store(v->data() + std::size_t(idx[c]) * std::size_t(comps));
             return std::nullopt;
         };
-        d.normals.reserve(prim.attributes.count("NORMAL") ? 3 * tris : 0);
-        if (auto e = corners("NORMAL", 3, [&](const View& v, std::size_t, std::uint32_t i) {
-                d.normals.push_back({v.component(i, 0), v.component(i, 1), v.component(i, 2)});
+        if (auto e = corners("NORMAL", 3, [&](const float* f) {
+                d.normals.push_back({f[0], f[1], f[2]});
             }))
             return *e;
-        if (auto e = corners("TEXCOORD_0", 2, [&](const View& v, std::size_t, std::uint32_t i) {
-                d.uvs.push_back({v.component(i, 0), 1.0f - v.component(i, 1)}); // glTF: v down
+        if (auto e = corners("TEXCOORD_0", 2, [&](const float* f) {
+                d.uvs.push_back({f[0], 1.0f - f[1]}); // glTF: v down
             }))
             return *e;
-        if (auto e = corners("COLOR_0", 3, [&](const View& v, std::size_t, std::uint32_t i) {
-                d.colors.push_back({v.component(i, 0), v.component(i, 1), v.component(i, 2)});
+        if (auto e = corners("COLOR_0", 3, [&](const float* f) {
+                d.colors.push_back({f[0], f[1], f[2]});
             }))
             return *e;
-        if (auto e = corners("TANGENT", 4, [&](const View& v, std::size_t, std::uint32_t i) {
-                d.tangents.push_back(
-                    {v.component(i, 0), v.component(i, 1), v.component(i, 2), v.component(i, 3)});
+        if (auto e = corners("TANGENT", 4, [&](const float* f) {
+                d.tangents.push_back({f[0], f[1], f[2], f[3]});
             }))
             return *e;
         const std::uint32_t mat =

@@ -167,6 +167,7 @@ Expected<std::vector<std::uint32_t>> parse_mtl(std::string_view text, const std:
                 file = file.substr(space + 1);
             if (file.empty())
                 return fail(std::string(kw) + " needs a file name");
+            std::replace(file.begin(), file.end(), '\\', '/'); // exporters on Windows
             TextureDesc t;
             t.path = (dir / file).string();
             t.srgb = kw == "map_Kd" || kw == "map_Ke";

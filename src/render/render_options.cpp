@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <stdexcept>
 
 namespace tritrace {
 
@@ -152,6 +153,11 @@ std::optional<Error> apply_scene_settings(const std::string& json_text, const st
 }
 
 Camera make_camera(const RenderScene& scene, const RenderOptions& opt) {
+    constexpr std::uint64_t kMaxPixels = std::uint64_t(1) << 28;
+    if (std::uint64_t(opt.width) * std::uint64_t(opt.height) > kMaxPixels)
+        throw std::invalid_argument("image of " + std::to_string(opt.width) + "x" +
+                                    std::to_string(opt.height) +
+                                    " pixels is too large (at most 2^28 pixels)");
     const auto& spec = scene.camera_spec();
     float fov = 45;
     if (spec && spec->fov_y_degrees)

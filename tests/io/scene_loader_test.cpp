@@ -190,6 +190,17 @@ TEST(Gltf, EmbeddedTexturesAreDecodedWithTheirSampler) {
     EXPECT_NEAR(c.y, 0.0f, 1e-5f);
 }
 
+TEST(Gltf, StripsQuantizedPositionsAndSparseAccessors) {
+    auto d = load_scene_desc(kData + "strip_sparse.gltf");
+    ASSERT_TRUE(d) << d.error().to_string();
+    const TriangleMesh& m = d->meshes[0].mesh;
+    ASSERT_EQ(m.triangle_count(), 2u);
+    EXPECT_EQ(m.vertices[3], (Vec3{2, 2, 0})); // the sparse substitution
+    EXPECT_EQ(m.vertices[1], (Vec3{1, 0, 0})); // unnormalized unsigned shorts
+    EXPECT_EQ(m.triangles[0], (std::array<std::uint32_t, 3>{0, 1, 2}));
+    EXPECT_EQ(m.triangles[1], (std::array<std::uint32_t, 3>{2, 1, 3})); // strip winding kept
+}
+
 TEST(JsonScene, ObjectsTransformsMaterialsAndSettings) {
     std::string settings;
     auto d = load_scene_desc(kData + "scene.json", {}, &settings);

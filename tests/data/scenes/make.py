@@ -174,6 +174,28 @@ g3["textures"] = [{"source": 0, "sampler": 0}]
 g3["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
 open("textured.gltf", "w").write(json.dumps(g3, indent=1))
 
+# A triangle strip with quantized (unsigned short) positions and a sparse accessor moving
+# vertex 3 to (2, 2, 0): the KHR_mesh_quantization / sparse paths real exporters use.
+qpos = struct.pack("<12H", 0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0)
+sp_idx = struct.pack("<H", 3) + b"\0\0"
+sp_val = struct.pack("<3H", 2, 2, 0) + b"\0\0"
+blob4 = qpos + sp_idx + sp_val
+strip = {
+    "asset": {"version": "2.0"},
+    "extensionsUsed": ["KHR_mesh_quantization"], "extensionsRequired": ["KHR_mesh_quantization"],
+    "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+    "meshes": [{"name": "strip", "primitives": [{"attributes": {"POSITION": 0}, "mode": 5}]}],
+    "accessors": [{"bufferView": 0, "componentType": 5123, "count": 4, "type": "VEC3",
+                   "min": [0, 0, 0], "max": [2, 2, 0],
+                   "sparse": {"count": 1, "indices": {"bufferView": 1, "componentType": 5123},
+                              "values": {"bufferView": 2}}}],
+    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 24},
+                    {"buffer": 0, "byteOffset": 24, "byteLength": 2},
+                    {"buffer": 0, "byteOffset": 28, "byteLength": 6}],
+    "buffers": [{"byteLength": len(blob4), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob4).decode()}],
+}
+open("strip_sparse.gltf", "w").write(json.dumps(strip, indent=1))
+
 json.dump({
     "camera": {"eye": [0, 1, 6], "target": [0, 0.5, 0], "fov": 35},
     "environment": {"color": [0.1, 0.2, 0.3], "strength": 2},
