@@ -5,6 +5,7 @@
 #include <tritrace/io/scene_io.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 
@@ -59,6 +60,59 @@ MaterialDesc finish(MtlState& st) {
         break;
     }
     return m;
+}
+
+/// The file name of a texture statement: the options before it (-bm 1, -s 1 1 1, -clamp on,
+/// ...; Wavefront's list, with their argument counts) skipped, and the rest of the line,
+/// spaces included, taken as the name.
+std::string texture_file_name(const std::string& args) {
+    static const std::pair<const char*, int> kOptions[] = {
+        {"-blendu", 1},  {"-blendv", 1}, {"-boost", 1},  {"-mm", 2},    {"-o", 3},
+        {"-s", 3},       {"-t", 3},      {"-texres", 1}, {"-clamp", 1}, {"-bm", 1},
+        {"-imfchan", 1}, {"-type", 1},   {"-cc", 1}};
+    std::size_t pos = 0;
+    auto skip_space = [&] {
+        while (pos < args.size() && detail::is_space(args[pos]))
+            ++pos;
+    };
+    auto word = [&] {
+        skip_space();
+        const std::size_t b = pos;
+        while (pos < args.size() && !detail::is_space(args[pos]))
+            ++pos;
+        return args.substr(b, pos - b);
+    };
+    for (;;) {
+        skip_space();
+        const std::size_t before = pos;
+        const std::string w = word();
+        int count = -1;
+        for (const auto& [name, n] : kOptions)
+            if (w == name)
+                count = n;
+        if (count < 0) {
+            pos = before;
+            break;
+        }
+        // -o, -s and -t take one to three numbers: stop at the first word that is not one.
+        for (int k = 0; k < count; ++k) {
+            skip_space();
+            const std::size_t at = pos;
+            const std::string arg = word();
+            float f;
+            const bool numeric =
+                std::from_chars(arg.data(), arg.data() + arg.size(), f).ec == std::errc();
+            if (k > 0 && count == 3 && !numeric) {
+                pos = at;
+                break;
+            }
+        }
+    }
+    skip_space();
+    std::string name = args.substr(pos);
+    while (!name.empty() && detail::is_space(name.back()))
+        name.pop_back();
+    return name;
 }
 
 } // namespace
@@ -160,11 +214,7 @@ Expected<std::vector<std::uint32_t>> parse_mtl(std::string_view text, const std:
                 cur->illum = int(v[0]);
         } else if (kw == "map_Kd" || kw == "map_Ke" || kw == "norm" || kw == "map_Bump" ||
                    kw == "bump") {
-            // Options (-bm 1, -s ...) precede the file name; the name is the last word.
-            std::string file = rest();
-            const auto space = file.find_last_of(" \t");
-            if (space != std::string::npos)
-                file = file.substr(space + 1);
+            std::string file = texture_file_name(rest());
             if (file.empty())
                 return fail(std::string(kw) + " needs a file name");
             std::replace(file.begin(), file.end(), '\\', '/'); // exporters on Windows

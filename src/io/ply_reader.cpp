@@ -242,7 +242,10 @@ private:
                     return false;
             return true;
         };
-        const bool colors = is_vertex && has({"red", "green", "blue"});
+        // Colours as red/green/blue, or diffuse_red/... as some exporters name them.
+        const bool diffuse_named =
+            is_vertex && has({"diffuse_red", "diffuse_green", "diffuse_blue"});
+        const bool colors = is_vertex && (has({"red", "green", "blue"}) || diffuse_named);
         const bool normals = is_vertex && has({"nx", "ny", "nz"});
         for (std::uint64_t r = 0; r < el.count; ++r) {
             Vec3 p, col{1, 1, 1}, nrm{0, 0, 0};
@@ -288,9 +291,13 @@ private:
                         if (!std::isfinite(f))
                             return fail("non-finite vertex coordinate");
                         p[prop.name[0] - 'x'] = f;
-                    } else if (colors && (prop.name == "red" || prop.name == "green" ||
-                                          prop.name == "blue")) {
-                        const int k = prop.name == "red" ? 0 : (prop.name == "green" ? 1 : 2);
+                    } else if (const std::string_view channel =
+                                   diffuse_named && prop.name.rfind("diffuse_", 0) == 0
+                                       ? std::string_view(prop.name).substr(8)
+                                       : std::string_view(prop.name);
+                               colors &&
+                               (channel == "red" || channel == "green" || channel == "blue")) {
+                        const int k = channel == "red" ? 0 : (channel == "green" ? 1 : 2);
                         // Integer channels are 8-bit (or 16-bit) sRGB; float ones linear 0..1.
                         if (prop.type == PlyType::F32 || prop.type == PlyType::F64)
                             col[k] = static_cast<float>(x);

@@ -100,6 +100,33 @@ TEST(ObjScene, MalformedMtlAndAttributeIndicesNameFileAndLine) {
     ASSERT_FALSE(d->warnings.empty());
 }
 
+TEST(ObjScene, TextureStatementsWithOptionsAndSpacesInNames) {
+    SceneDesc d;
+    auto ids = parse_mtl("newmtl a\nmap_Kd -s 2 2 1 -o 0.5 -bm 1 my texture file.png\n"
+                         "newmtl b\nmap_Kd -clamp on -s 3 tex\\sub\\b.jpg \n"
+                         "newmtl c\nnorm -bm 0.5 n.png\n",
+                         "/x/m.mtl", d);
+    ASSERT_TRUE(ids) << ids.error().to_string();
+    ASSERT_EQ(d.textures.size(), 3u);
+    EXPECT_EQ(d.textures[0].path, "/x/my texture file.png");
+    EXPECT_EQ(d.textures[1].path, "/x/tex/sub/b.jpg"); // Windows separators
+    EXPECT_EQ(d.textures[2].path, "/x/n.png");
+    EXPECT_FALSE(d.textures[2].srgb); // normal maps are data
+}
+
+TEST(PlyScene, DiffuseNamedColours) {
+    auto d = parse_ply_scene("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                             "property float y\nproperty float z\nproperty uchar diffuse_red\n"
+                             "property uchar diffuse_green\nproperty uchar diffuse_blue\n"
+                             "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                             "0 0 0 255 255 255\n1 0 0 0 0 0\n0 1 0 255 0 0\n3 0 1 2\n",
+                             "d.ply");
+    ASSERT_TRUE(d) << d.error().to_string();
+    ASSERT_EQ(d->meshes[0].colors.size(), 3u);
+    EXPECT_EQ(d->meshes[0].colors[0], (Vec3{1, 1, 1}));
+    EXPECT_EQ(d->meshes[0].colors[2], (Vec3{1, 0, 0}));
+}
+
 TEST(Stl, AsciiAndBinaryWeldCorners) {
     for (const char* f : {"two.stl", "two_binary.stl"}) {
         auto d = load_scene_desc(kData + f);
