@@ -53,6 +53,7 @@ struct RenderArgs {
     std::string tonemap = "aces";
     float exposure = 0;
     std::uint64_t seed = 0;
+    float clamp = 0;
     std::vector<std::string> aov;
     /// Whether an option was given on the command line (it then overrides the scene file).
     std::function<bool(const std::string&)> given = [](const std::string&) { return false; };

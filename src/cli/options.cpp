@@ -132,6 +132,10 @@ void add_render_options(CLI::App& app, RenderArgs& a) {
         ->capture_default_str();
     app.add_option("--seed", a.seed, "Random seed (the image is the same for any thread count)")
         ->capture_default_str();
+    app.add_option("--clamp", a.clamp,
+                   "Limit each sample's radiance to this (removes fireflies; biased); 0 = off")
+        ->check(CLI::Range(0.0f, 3.4e38f))
+        ->capture_default_str();
     app.add_option("--aov", a.aov,
                    "Extra outputs beside the image: albedo, normal, depth, heat (BVH nodes + "
                    "triangle packets per pixel); comma-separated")

@@ -55,6 +55,7 @@ RenderOptions options_from(const RenderArgs& a) {
     o.tonemap = a.tonemap;
     o.exposure = a.exposure;
     o.seed = a.seed;
+    o.clamp = a.clamp;
     o.aov = a.aov;
     return o;
 }

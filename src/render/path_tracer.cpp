@@ -166,6 +166,8 @@ public:
                     Vec3 c = paths_[k].radiance;
                     if (!finite3(c))
                         c = {0, 0, 0}; // a numerical failure: drop the sample, not the pixel
+                    if (st_.clamp > 0 && max_component(c) > st_.clamp)
+                        c = c * (st_.clamp / max_component(c));
                     for (int ch = 0; ch < 3; ++ch) {
                         acc.color[3 * px + std::size_t(ch)] += double(c[std::size_t(ch)]);
                         if (!acc.albedo.empty())

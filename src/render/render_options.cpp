@@ -106,6 +106,8 @@ std::optional<std::string> RenderOptions::set(const std::string& key, const std:
         return number(key, v, -32, 32, exposure);
     if (key == "seed")
         return number(key, v, 0, 1.8e19, seed);
+    if (key == "clamp")
+        return number(key, v, 0, 3.4e38, clamp);
     if (key == "aov") {
         aov.clear();
         std::size_t pos = 0;
@@ -191,6 +193,7 @@ RenderSettings make_settings(const RenderOptions& opt) {
     st.filter = parse_filter(opt.filter).value_or(PixelFilter::Gaussian);
     st.filter_radius = opt.filter_radius;
     st.seed = opt.seed;
+    st.clamp = opt.clamp;
     for (const std::string& v : opt.aov) {
         st.aov_albedo |= v == "albedo";
         st.aov_normal |= v == "normal";

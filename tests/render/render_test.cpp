@@ -296,6 +296,21 @@ TEST(Render, AovsTimeBudgetAndCancellation) {
     EXPECT_EQ(none.pixels_rendered, 0u);
 }
 
+TEST(Render, ClampLimitsEverySampleAndChangesNothingBelowIt) {
+    Cornell c = cornell(24);
+    RenderSettings st;
+    st.spp = 4;
+    const Image free = render(*c.scene, *c.camera, st).color;
+    st.clamp = 1e6f; // far above any sample: no effect
+    const Image high = render(*c.scene, *c.camera, st).color;
+    for (std::size_t i = 0; i < free.pixels.size(); ++i)
+        ASSERT_EQ(free.pixels[i], high.pixels[i]);
+    st.clamp = 0.5f;
+    const Image low = render(*c.scene, *c.camera, st).color;
+    for (const Vec3& p : low.pixels)
+        ASSERT_LE(max_component(p), 0.5f + 1e-6f); // a mean of clamped samples
+}
+
 TEST(Render, ToneMapsAreMonotoneAndBounded) {
     Image ramp(64, 1);
     for (int x = 0; x < 64; ++x)

@@ -26,6 +26,7 @@ struct RenderOptions {
     std::string tonemap = "aces";
     float exposure = 0;
     std::uint64_t seed = 0;
+    float clamp = 0;              ///< per-sample radiance limit, 0 = off
     std::vector<std::string> aov; ///< albedo, normal, depth, heat
 
     /// Sets `key` (one of the names above; "aov" takes a comma-separated list) from text,

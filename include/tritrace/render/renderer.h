@@ -41,6 +41,9 @@ struct RenderSettings {
     PixelFilter filter = PixelFilter::Gaussian;
     float filter_radius = 1.5f; ///< pixels (Gaussian: sigma = radius / 3; box: half-width 0.5)
     std::uint64_t seed = 0;
+    /// > 0: each sample's radiance is scaled down so no channel exceeds this (removes
+    /// fireflies from caustic paths, at the price of some energy: biased). 0 = off.
+    float clamp = 0;
     int tile_size = 16;
     bool aov_albedo = false, aov_normal = false, aov_depth = false, aov_heat = false;
     /// Called after each tile, from one thread at a time.
