@@ -393,21 +393,7 @@ int run_trace(const Session& s, const TraceArgs& a, double timeout_s) {
         return 0;
     if (auto w = write_hits(a.output, hits); !w)
         return report(w.error());
-    const auto found =
-        std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.found(); });
-    const nlohmann::json line = {
-        {"triangles", scene.mesh().triangle_count()},
-        {"rays", rays.size()},
-        {"hits", found},
-        {"query", a.occlusion ? "occlusion" : "closest"},
-        {"accel", a.accel.accel},
-        {"kernel", a.accel.kernel},
-        {"ranks", s.size()},
-        {"load_ms", loaded->load_ms},
-        {"build_ms", scene.build_ms()},
-        {"trace_ms", trace_ms},
-        {"mrays_per_s", trace_ms > 0 ? double(rays.size()) / (trace_ms * 1e3) : 0.0}};
-    fmt::print("{}\n", line.dump());
+    print_trace_summary(a, *loaded, hits, trace_ms, s.size());
     return 0;
 }
 

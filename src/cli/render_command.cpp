@@ -3,6 +3,7 @@
 #include "commands.h"
 #include "render_job.h"
 
+#include <tritrace/core/file.h>
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
 #include <tritrace/io/scene_io.h>
@@ -26,13 +27,6 @@ namespace {
 std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) {
     g_interrupted = true;
-}
-
-std::string lower_ext(const std::string& path) {
-    std::string e = std::filesystem::path(path).extension().string();
-    for (char& c : e)
-        c = char(std::tolower(static_cast<unsigned char>(c)));
-    return e;
 }
 
 /// The command line's options; those not given stay unset so the scene file can set them.
@@ -187,7 +181,7 @@ int write_render(const RenderArgs& a, const PreparedRender& job, const RenderRes
     const RenderOptions& ro = job.ro;
     const RenderSettings& st = job.st;
     const Camera& cam = *job.camera;
-    const std::string ext = lower_ext(a.output);
+    const std::string ext = lower_extension(a.output);
     const bool display = ext == ".png" || ext == ".ppm";
     const ToneMap tm = parse_tonemap(ro.tonemap).value_or(ToneMap::Aces);
     Image out;

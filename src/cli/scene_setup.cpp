@@ -5,6 +5,7 @@
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
 #include <tritrace/io/mesh_io.h>
+#include <tritrace/render/render_options.h>
 
 #include <fmt/core.h>
 
@@ -35,15 +36,15 @@ Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel
 }
 
 std::optional<Camera> make_camera(const Scene& scene, const CameraArgs& a) {
-    CameraDesc desc = Camera::frame(scene.mesh().bounds(), a.width, a.height, a.fov);
-    if (a.eye)
-        desc.eye = *a.eye;
-    if (a.target)
-        desc.target = *a.target;
-    if (a.up)
-        desc.up = *a.up;
+    RenderOptions opt;
+    opt.width = a.width;
+    opt.height = a.height;
+    opt.fov = a.fov;
+    opt.eye = a.eye;
+    opt.target = a.target;
+    opt.up = a.up;
     try {
-        return Camera(desc);
+        return tritrace::make_camera(scene.mesh().bounds(), std::nullopt, opt);
     } catch (const std::invalid_argument& e) {
         fmt::print(stderr, "tritrace: error: {}\n", e.what());
         return std::nullopt;

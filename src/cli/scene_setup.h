@@ -8,6 +8,7 @@
 #include <tritrace/scene/scene.h>
 
 #include <memory>
+#include <span>
 
 namespace tritrace::cli {
 
@@ -23,5 +24,9 @@ Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel
 /// unusable camera (eye == target, up along the view, ...) prints the error and returns nullopt:
 /// the caller exits with kExitUsage.
 std::optional<Camera> make_camera(const Scene& scene, const CameraArgs& args);
+
+/// The JSON summary line of `tritrace trace` (one process or rank 0 of an MPI job).
+void print_trace_summary(const TraceArgs& a, const LoadedScene& loaded, std::span<const Hit> hits,
+                         double trace_ms, int ranks);
 
 } // namespace tritrace::cli

@@ -15,6 +15,34 @@
 
 namespace tritrace::cli {
 
+void print_trace_summary(const TraceArgs& a, const LoadedScene& loaded, std::span<const Hit> hits,
+                         double trace_ms, int ranks) {
+    const Scene& scene = *loaded.scene;
+    const auto found =
+        std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.found(); });
+    const unsigned threads = a.accel.threads ? a.accel.threads : hardware_threads();
+    const nlohmann::json report_line = {
+        {"triangles", scene.mesh().triangle_count()},
+        {"rays", hits.size()},
+        {"hits", found},
+        {"query", a.occlusion ? "occlusion" : "closest"},
+        {"accel", a.accel.accel},
+        {"kernel", a.accel.kernel},
+        {"threads", threads},
+        {"ranks", ranks},
+        {"repeat", a.repeat},
+        {"load_ms", loaded.load_ms},
+        {"build_ms", scene.build_ms()},
+        {"trace_ms", trace_ms},
+        {"mrays_per_s", trace_ms > 0 ? double(hits.size()) / (trace_ms * 1e3) : 0.0},
+        {"accel_bytes", scene.accel_memory_bytes()},
+        {"bytes_per_triangle",
+         scene.mesh().triangle_count()
+             ? double(scene.accel_memory_bytes()) / double(scene.mesh().triangle_count())
+             : 0.0}};
+    fmt::print("{}\n", report_line.dump());
+}
+
 int run_trace(const TraceArgs& a) {
     auto rays = read_rays(a.rays, a.accel.max_input_bytes());
     if (!rays)
@@ -40,28 +68,7 @@ int run_trace(const TraceArgs& a) {
                               : 0.5 * (times[times.size() / 2 - 1] + times[times.size() / 2]);
     if (auto w = write_hits(a.output, hits); !w)
         return report(w.error());
-    const auto found =
-        std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.found(); });
-    const unsigned threads = a.accel.threads ? a.accel.threads : hardware_threads();
-    const nlohmann::json report_line = {
-        {"triangles", scene.mesh().triangle_count()},
-        {"rays", rays->size()},
-        {"hits", found},
-        {"query", a.occlusion ? "occlusion" : "closest"},
-        {"accel", a.accel.accel},
-        {"kernel", a.accel.kernel},
-        {"threads", threads},
-        {"repeat", a.repeat},
-        {"load_ms", loaded->load_ms},
-        {"build_ms", scene.build_ms()},
-        {"trace_ms", median},
-        {"mrays_per_s", median > 0 ? double(rays->size()) / (median * 1e3) : 0.0},
-        {"accel_bytes", scene.accel_memory_bytes()},
-        {"bytes_per_triangle",
-         scene.mesh().triangle_count()
-             ? double(scene.accel_memory_bytes()) / double(scene.mesh().triangle_count())
-             : 0.0}};
-    fmt::print("{}\n", report_line.dump());
+    print_trace_summary(a, *loaded, hits, median, 1);
     return 0;
 }
 

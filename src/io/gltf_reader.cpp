@@ -526,10 +526,8 @@ Expected<SceneDesc> load_gltf(const std::string& path, const LoadLimits& limits)
     auto bytes = read_file(path, std::min<std::size_t>(limits.max_file_bytes, 0xFFFFFFFFu));
     if (!bytes)
         return bytes.error();
-    std::string ext = std::filesystem::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
-                   [](unsigned char c) { return char(std::tolower(c)); });
-    return parse_gltf(std::string_view(bytes->data(), bytes->size()), path, ext == ".glb");
+    return parse_gltf(std::string_view(bytes->data(), bytes->size()), path,
+                      lower_extension(path) == ".glb");
 }
 
 } // namespace tritrace

@@ -10,25 +10,22 @@
 namespace tritrace {
 
 Expected<TriangleMesh> load_mesh(const std::string& path, const LoadLimits& limits) {
-    const std::size_t dot = path.find_last_of('.');
-    std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
-    std::transform(ext.begin(), ext.end(), ext.begin(),
-                   [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
-    if (ext == "stl" || ext == "gltf" || ext == "glb" || ext == "json") {
+    const std::string ext = lower_extension(path);
+    if (ext == ".stl" || ext == ".gltf" || ext == ".glb" || ext == ".json") {
         // Scene formats: their instances flattened into one mesh, materials dropped.
         auto scene = load_scene_desc(path, limits);
         if (!scene)
             return scene.error();
         return std::move(flatten(*scene).mesh);
     }
-    if (ext != "obj" && ext != "ply")
+    if (ext != ".obj" && ext != ".ply")
         return Error{path, 0, 0,
                      "unknown scene format (expected .obj, .ply, .stl, .gltf, .glb or .json)"};
     auto bytes = read_file(path, limits.max_file_bytes);
     if (!bytes)
         return bytes.error();
     const std::string_view view(bytes->data(), bytes->size());
-    return ext == "obj" ? parse_obj(view, path) : parse_ply(view, path);
+    return ext == ".obj" ? parse_obj(view, path) : parse_ply(view, path);
 }
 
 } // namespace tritrace

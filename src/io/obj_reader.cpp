@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Wavefront OBJ parser: a single pass over the text with std::from_chars, no allocation per line.
+#include "mesh_desc_util.h"
 #include "parse_util.h"
 
 #include <tritrace/core/file.h>
@@ -160,7 +161,8 @@ private:
                 if (it == material_ids_.end()) {
                     material_ids_.emplace(name, id);
                 } else {
-                    // A placeholder made by an earlier usemtl: fill it in.
+                    // An earlier usemtl made a default material under this name before the
+                    // MTL was read: it takes the MTL's definition now.
                     scene_->materials[it->second] = scene_->materials[id];
                 }
             }
@@ -312,12 +314,7 @@ public:
             for (std::size_t i = 0; i < corners; ++i)
                 out.uvs[i] = tri_uv_[i] != kNone ? uvs_[tri_uv_[i]] : Vec2{0, 0};
         }
-        if (!vertex_colors_.empty()) {
-            out.colors.resize(corners);
-            for (std::size_t t = 0; t < out.mesh.triangle_count(); ++t)
-                for (int k = 0; k < 3; ++k)
-                    out.colors[3 * t + k] = vertex_colors_[out.mesh.triangles[t][k]];
-        }
+        out.colors = detail::per_corner(out.mesh, vertex_colors_);
         if (!scene_->materials.empty()) {
             out.materials = std::move(tri_material_);
             // Faces before the first usemtl get a default material of their own.
@@ -365,9 +362,7 @@ Expected<SceneDesc> parse_obj_scene(std::string_view text, const std::string& pa
     auto mesh = parser.run();
     if (!mesh)
         return mesh.error();
-    MeshDesc desc;
-    desc.name = std::filesystem::path(path).stem().string();
-    desc.mesh = std::move(*mesh);
+    MeshDesc desc = detail::named_mesh(std::move(*mesh), path);
     parser.finish_scene(desc);
     scene.meshes.push_back(std::move(desc));
     return scene;

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // PLY parser: header, then ascii or binary (either endianness) element data.
+#include "mesh_desc_util.h"
 #include "parse_util.h"
 
 #include <tritrace/io/mesh_io.h>
@@ -476,19 +477,9 @@ Expected<SceneDesc> parse_ply_scene(std::string_view bytes, const std::string& p
     auto mesh = parser.run();
     if (!mesh)
         return mesh.error();
-    MeshDesc desc;
-    desc.name = std::filesystem::path(path).stem().string();
-    desc.mesh = std::move(*mesh);
-    auto per_corner = [&](const std::vector<Vec3>& per_vertex, std::vector<Vec3>& out) {
-        if (per_vertex.size() != desc.mesh.vertex_count())
-            return;
-        out.resize(3 * desc.mesh.triangle_count());
-        for (std::size_t t = 0; t < desc.mesh.triangle_count(); ++t)
-            for (int k = 0; k < 3; ++k)
-                out[3 * t + k] = per_vertex[desc.mesh.triangles[t][k]];
-    };
-    per_corner(parser.vertex_colors_, desc.colors);
-    per_corner(parser.vertex_normals_, desc.normals);
+    MeshDesc desc = detail::named_mesh(std::move(*mesh), path);
+    desc.colors = detail::per_corner(desc.mesh, parser.vertex_colors_);
+    desc.normals = detail::per_corner(desc.mesh, parser.vertex_normals_);
     SceneDesc scene;
     scene.meshes.push_back(std::move(desc));
     return scene;

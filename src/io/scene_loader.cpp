@@ -71,13 +71,6 @@ Affine Affine::rotate_axis(const Vec3& axis, float degrees) noexcept {
 
 namespace {
 
-std::string lower_extension(const std::string& path) {
-    std::string ext = std::filesystem::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
-                   [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
-    return ext;
-}
-
 /// Appends `part` to `out`, renumbering meshes, materials and textures; the part's instances
 /// (or its meshes, when it has none) are placed with `place`, and take `material` if given.
 void merge(SceneDesc& out, SceneDesc part, const Affine& place,

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // STL, binary and ASCII. Corners are welded by exact position so that shared edges share
 // vertices (STL stores each triangle's corners separately).
+#include "mesh_desc_util.h"
 #include "parse_util.h"
 
 #include <tritrace/io/scene_io.h>
@@ -46,10 +47,7 @@ Expected<SceneDesc> finish(Welder& w, const std::string& path) {
     if (w.mesh.triangles.empty())
         return Error{path, 0, 0, "no faces: the file holds no triangles"};
     SceneDesc scene;
-    MeshDesc m;
-    m.name = std::filesystem::path(path).stem().string();
-    m.mesh = std::move(w.mesh);
-    scene.meshes.push_back(std::move(m));
+    scene.meshes.push_back(detail::named_mesh(std::move(w.mesh), path));
     return scene;
 }
 

@@ -35,14 +35,6 @@ float srgb_to_linear(float x) noexcept {
 
 namespace {
 
-std::string lower_extension(const std::string& path) {
-    const std::size_t dot = path.find_last_of('.');
-    std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
-    for (char& ch : ext)
-        ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    return ext;
-}
-
 std::vector<std::uint8_t> to_srgb8(const Image& img) {
     std::vector<std::uint8_t> out(img.pixels.size() * 3);
     for (std::size_t i = 0; i < img.pixels.size(); ++i)
@@ -64,7 +56,7 @@ Expected<void> write_image(const std::string& path, const Image& img) {
         return Error{path, 0, 0, "image has no pixels"};
     const std::string ext = lower_extension(path);
     std::vector<std::uint8_t> buf;
-    if (ext == "png") {
+    if (ext == ".png") {
         const std::vector<std::uint8_t> px = to_srgb8(img);
         auto sink = [](void* ctx, void* data, int size) {
             auto* b = static_cast<std::vector<std::uint8_t>*>(ctx);
@@ -73,12 +65,12 @@ Expected<void> write_image(const std::string& path, const Image& img) {
         };
         if (!stbi_write_png_to_func(sink, &buf, img.width, img.height, 3, px.data(), img.width * 3))
             return Error{path, 0, 0, "PNG encoding failed"};
-    } else if (ext == "ppm") {
+    } else if (ext == ".ppm") {
         append(buf,
                "P6\n" + std::to_string(img.width) + " " + std::to_string(img.height) + "\n255\n");
         const std::vector<std::uint8_t> px = to_srgb8(img);
         buf.insert(buf.end(), px.begin(), px.end());
-    } else if (ext == "pfm") {
+    } else if (ext == ".pfm") {
         // PFM: rows bottom to top; a negative scale means little-endian floats.
         append(buf,
                "PF\n" + std::to_string(img.width) + " " + std::to_string(img.height) + "\n-1.0\n");
@@ -89,14 +81,14 @@ Expected<void> write_image(const std::string& path, const Image& img) {
                 const auto* b = reinterpret_cast<const std::uint8_t*>(rgb);
                 buf.insert(buf.end(), b, b + sizeof rgb);
             }
-    } else if (ext == "exr") {
+    } else if (ext == ".exr") {
         auto exr = detail::encode_exr(img, path);
         if (!exr)
             return exr.error();
         buf.assign(exr->begin(), exr->end());
     } else {
         return Error{path, 0, 0,
-                     "unknown image format '." + ext + "' (expected .png, .ppm, .pfm or .exr)"};
+                     "unknown image format '" + ext + "' (expected .png, .ppm, .pfm or .exr)"};
     }
     return write_file_atomically(path, buf);
 }

@@ -154,19 +154,19 @@ std::optional<Error> apply_scene_settings(const std::string& json_text, const st
     return std::nullopt;
 }
 
-Camera make_camera(const RenderScene& scene, const RenderOptions& opt) {
+Camera make_camera(const Aabb& bounds, const std::optional<CameraSpec>& spec,
+                   const RenderOptions& opt) {
     constexpr std::uint64_t kMaxPixels = std::uint64_t(1) << 28;
     if (std::uint64_t(opt.width) * std::uint64_t(opt.height) > kMaxPixels)
         throw std::invalid_argument("image of " + std::to_string(opt.width) + "x" +
                                     std::to_string(opt.height) +
                                     " pixels is too large (at most 2^28 pixels)");
-    const auto& spec = scene.camera_spec();
     float fov = 45;
     if (spec && spec->fov_y_degrees)
         fov = std::clamp(*spec->fov_y_degrees, 0.01f, 179.9f);
     if (opt.fov)
         fov = *opt.fov;
-    CameraDesc cd = Camera::frame(scene.geometry().mesh().bounds(), opt.width, opt.height, fov);
+    CameraDesc cd = Camera::frame(bounds, opt.width, opt.height, fov);
     if (spec) {
         if (spec->eye)
             cd.eye = *spec->eye;
@@ -182,6 +182,10 @@ Camera make_camera(const RenderScene& scene, const RenderOptions& opt) {
     if (opt.up)
         cd.up = *opt.up;
     return Camera(cd);
+}
+
+Camera make_camera(const RenderScene& scene, const RenderOptions& opt) {
+    return make_camera(scene.geometry().mesh().bounds(), scene.camera_spec(), opt);
 }
 
 RenderSettings make_settings(const RenderOptions& opt) {

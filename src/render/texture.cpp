@@ -19,13 +19,6 @@ namespace tritrace {
 
 namespace {
 
-std::string lower_ext(const std::string& path) {
-    std::string e = std::filesystem::path(path).extension().string();
-    std::transform(e.begin(), e.end(), e.begin(),
-                   [](unsigned char c) { return char(std::tolower(c)); });
-    return e;
-}
-
 bool is_exr(const unsigned char* b, std::size_t n) {
     return n >= 4 && b[0] == 0x76 && b[1] == 0x2f && b[2] == 0x31 && b[3] == 0x01;
 }
@@ -158,7 +151,7 @@ Vec3 Texture::average_rgb() const noexcept {
 }
 
 Expected<Image> read_float_image(const std::string& path) {
-    const std::string ext = lower_ext(path);
+    const std::string ext = lower_extension(path);
     if (ext == ".pfm")
         return read_image(path);
     TextureDesc d;

@@ -20,6 +20,10 @@ Expected<LargeVector<char>> read_file(const std::string& path,
 
 /// Writes `bytes` to a temporary file beside `path`, flushes it to disk and renames it over
 /// `path`. On any failure the temporary is removed and an existing `path` is left untouched.
+/// The file name's extension, lower-cased, with its dot ("scene.OBJ" -> ".obj"; "" if none).
+/// How every loader and writer picks a format.
+std::string lower_extension(const std::string& path);
+
 Expected<void> write_file_atomically(const std::string& path, std::span<const std::uint8_t> bytes);
 
 } // namespace tritrace

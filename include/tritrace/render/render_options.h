@@ -41,8 +41,12 @@ std::optional<Error> apply_scene_settings(const std::string& json_text, const st
                                           RenderOptions& opt,
                                           const std::function<bool(const std::string&)>& keep);
 
-/// The camera: framed from the scene's bounds, then the scene file's camera, then `opt`.
-/// Throws std::invalid_argument for an unusable camera (eye == target, ...).
+/// The camera: framed from `bounds`, then `spec` (a scene file's camera), then `opt`.
+/// Throws std::invalid_argument for an unusable camera (eye == target, ...) or one of more
+/// than 2^28 pixels.
+Camera make_camera(const Aabb& bounds, const std::optional<CameraSpec>& spec,
+                   const RenderOptions& opt);
+/// The same for a render scene: its bounds and its file's camera.
 Camera make_camera(const RenderScene& scene, const RenderOptions& opt);
 
 /// The renderer's settings (callbacks unset).
