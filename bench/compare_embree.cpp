@@ -239,6 +239,8 @@ int main(int argc, char** argv) {
             opt.width = std::stoi(next());
         else if (a == "--json")
             opt.json_out = next();
+        else if (a == "--tritrace-only")
+            opt.tritrace_only = true;
         else if (a == "--leaf")
             opt.build.max_leaf_size = std::stoul(next());
         else if (a == "--traversal-cost")
@@ -259,7 +261,8 @@ int main(int argc, char** argv) {
         } else if (a == "-h" || a == "--help") {
             fmt::print(
                 "usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
-                "                      [--leaf N] [--traversal-cost C] [--quality "
+                "                      [--tritrace-only] [--leaf N] [--traversal-cost C] "
+                "[--quality "
                 "fast|medium|high] SCENE...\n");
             return 0;
         } else
@@ -342,7 +345,10 @@ int main(int argc, char** argv) {
                         mrays(time_median_ms(opt.repeat, [&] { tt_single(*bvh, rays, hits, q); }));
                     tj["tritrace_batch"] =
                         mrays(time_median_ms(opt.repeat, [&] { tt_batch(*bvh, rays, hits, q); }));
-                    if (set.occlusion) {
+                    if (opt.tritrace_only) {
+                        tj["embree_single"] = tj["embree_best"] = 0.0;
+                        tj["embree_best_mode"] = "skipped";
+                    } else if (set.occlusion) {
                         tj["embree_single"] = mrays(time_median_ms(
                             opt.repeat, [&] { embree_occluded1(em->scene, rays, et); }));
                         tj["embree_best"] = mrays(time_median_ms(

@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
@@ -60,9 +61,9 @@ SimdPath default_simd_path() noexcept {
                 if (to_string(p) == env && cpu_has(p))
                     return p;
         }
-        // AVX-512 measured no faster than AVX2 for single rays here (docs/benchmarks.md), and it
-        // can lower clocks on some CPUs: AVX2 first.
-        for (SimdPath p : {SimdPath::Avx2, SimdPath::Avx512})
+        // The AVX-512 path traces single rays with the AVX2 code (AVX-512 code measured slower
+        // there) and coherent batches as 16-ray groups (up to 2x the AVX2 packets).
+        for (SimdPath p : {SimdPath::Avx512, SimdPath::Avx2})
             if (cpu_has(p))
                 return p;
         return SimdPath::Scalar;
@@ -112,12 +113,18 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
     out.mesh_hash_ = mesh_hash(mesh);
     out.triangle_count_ = static_cast<std::uint32_t>(n);
     out.build_times_ = {prep_ms, sah_ms - prep_ms, collapse_ms - sah_ms};
+    out.update_traversal_hints();
     return out;
 }
 
 Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
     Hit hit;
-    const detail::BvhView view{nodes_.data(), packets_.data(), root_.bits};
+    const detail::BvhView view{nodes_.data(),
+                               packets_.data(),
+                               root_.bits,
+                               hints_.beam_limit,
+                               {hints_.center[0], hints_.center[1], hints_.center[2]},
+                               hints_.radius};
     traverse_fn(path_)(view, &ray, &hit, 1, q);
     return hit;
 }
@@ -125,7 +132,12 @@ Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
 Hit Bvh::intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const noexcept {
     Hit hit;
     std::uint32_t c[2];
-    const detail::BvhView view{nodes_.data(), packets_.data(), root_.bits};
+    const detail::BvhView view{nodes_.data(),
+                               packets_.data(),
+                               root_.bits,
+                               hints_.beam_limit,
+                               {hints_.center[0], hints_.center[1], hints_.center[2]},
+                               hints_.radius};
     detail::traverse_scalar_counted(view, &ray, &hit, c, 1, q);
     counts.nodes = c[0];
     counts.packets = c[1];
@@ -135,7 +147,12 @@ Hit Bvh::intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const no
 void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const {
     if (rays.size() != hits.size())
         throw std::invalid_argument("Bvh::intersect: rays and hits differ in size");
-    const detail::BvhView view{nodes_.data(), packets_.data(), root_.bits};
+    const detail::BvhView view{nodes_.data(),
+                               packets_.data(),
+                               root_.bits,
+                               hints_.beam_limit,
+                               {hints_.center[0], hints_.center[1], hints_.center[2]},
+                               hints_.radius};
     traverse_fn(path_)(view, rays.data(), hits.data(), rays.size(), q);
 }
 
@@ -203,6 +220,43 @@ void Bvh::refit(const TriangleMesh& mesh) {
         }
     }
     mesh_hash_ = mesh_hash(mesh);
+    update_traversal_hints();
+}
+
+void Bvh::update_traversal_hints() noexcept {
+    hints_ = {};
+    if (root_.empty() || root_.is_leaf())
+        return;
+    // The mean largest extent of a leaf box: a coherent packet pays off while its beam is no
+    // wider than a few leaves (the factor was measured on bench/compare_embree's scenes).
+    constexpr float kLeavesPerBeam = 2.0f;
+    double sum = 0;
+    std::size_t leaves = 0;
+    Aabb root;
+    for (const Bvh8Node& n : nodes_)
+        for (int i = 0; i < 8; ++i)
+            if (n.child[i].is_leaf() && !n.child[i].empty() && n.lo(0, i) <= n.hi(0, i)) {
+                sum += std::max(
+                    {n.hi(0, i) - n.lo(0, i), n.hi(1, i) - n.lo(1, i), n.hi(2, i) - n.lo(2, i)});
+                ++leaves;
+            }
+    const Bvh8Node& r = nodes_[root_.node()];
+    for (int i = 0; i < 8; ++i)
+        if (!r.child[i].empty() && r.lo(0, i) <= r.hi(0, i)) {
+            root.extend(Vec3{r.lo(0, i), r.lo(1, i), r.lo(2, i)});
+            root.extend(Vec3{r.hi(0, i), r.hi(1, i), r.hi(2, i)});
+        }
+    if (leaves == 0 || root.empty())
+        return;
+    const Vec3 c = root.center();
+    const float radius = 0.5f * length(root.extent());
+    if (!std::isfinite(radius))
+        return;
+    hints_.beam_limit = kLeavesPerBeam * static_cast<float>(sum / double(leaves));
+    hints_.center[0] = c.x;
+    hints_.center[1] = c.y;
+    hints_.center[2] = c.z;
+    hints_.radius = radius;
 }
 
 BvhStats Bvh::stats() const {

@@ -123,6 +123,7 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
         for (std::uint32_t prim : pk.prim)
             if (prim != kInvalidPrim && prim >= h.triangle_count)
                 return Error{path, 0, 0, "BVH file references a triangle beyond the mesh"};
+    out.update_traversal_hints();
     return out;
 }
 

@@ -15,6 +15,11 @@ struct BvhView {
     const Bvh8Node* nodes;
     const TriPacket4* packets;
     std::uint32_t root; ///< NodeRef bits
+    /// Coherent-packet hints (Bvh::traversal_hints): a 16-ray packet goes through one frustum
+    /// walk when its beam is at most `beam_limit` wide across the scene (0: never).
+    float beam_limit;
+    float center[3]; ///< of the root box
+    float radius;    ///< half the root box's diagonal
 };
 
 using TraverseFn = void (*)(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,

@@ -1,9 +1,17 @@
 // SPDX-License-Identifier: MIT
-// AVX-512 traversal: the AVX2 box test with AVX-512VL mask compares (no movemask round trip).
-// Compiled with -mavx512f -mavx512vl; entered only when the CPU reports both (bvh.cpp).
+// AVX-512 traversal: coherent batches as 16-ray groups (frustum or packet walks, below); single
+// rays and incoherent batches go to the AVX2 code, which measured faster for them than the same
+// code compiled for AVX-512. Compiled with -mavx512f -mavx512vl; entered only when the CPU
+// reports both (bvh.cpp).
 #include "traverse.h"
 
 #include <immintrin.h>
+
+// GCC 12's AVX-512 intrinsics start from _mm512_undefined_ps(), which -Wmaybe-uninitialized
+// reports once they are inlined into loops (GCC bug 105593); the values are always defined.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
 namespace tritrace::detail {
 namespace {
@@ -11,21 +19,588 @@ namespace {
 #include "traverse_impl.h"
 #include "traverse_x86.h"
 
+/// The single-ray tests, for the rays a packet walk hands to single-ray walks: the same as the
+/// AVX2 file's.
 struct Ops : X86PacketOps {
     template <bool Robust>
     static unsigned node(const Bvh8Node& n, const RayRegs& g, const RayPre& r, float t_max,
                          float dist[8]) {
         return node_with<Robust>(n, g, r, t_max, dist, [](__m256 a, __m256 b) {
-            return static_cast<unsigned>(_mm256_cmp_ps_mask(a, b, _CMP_LE_OQ));
+            return static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(a, b, _CMP_LE_OQ)));
         });
     }
 };
+
+// ---- 16-ray groups (AVX-512) ----------------------------------------------------------------
+// Sixteen consecutive rays of a batch that share a direction octant and the watertight test's
+// permutation (and have t_min >= 0) are set up together, with the single-ray arithmetic lane by
+// lane, and walk the tree as one group:
+//  * a frustum walk when the group's beam is narrow (Bvh::update_traversal_hints): each node is
+//    tested once, against the interval hull of the group's origins and inverse directions,
+//    widened four times as much as the single-ray test widens its own; so it visits every node
+//    that any of its rays would visit alone;
+//  * otherwise a packet walk: each child box is tested against every ray, by the single-ray box
+//    test, and the rays that reach it go on together; when two or fewer remain they finish as
+//    single-ray walks from where they are.
+// Leaves test each triangle against the group's live rays with exactly the single-ray watertight
+// arithmetic. A ray's closest hit is therefore the single-ray one bit for bit (the minimum over
+// a superset of the same genuine hits; ties go to the lower id); any-hit queries find a hit
+// exactly when the single-ray path does, though not always the same one.
+
+constexpr float kHullSlackDown = 1.0f - 1.0f / (1 << 18);
+constexpr float kHullSlackUp = 1.0f + 1.0f / (1 << 18);
+constexpr int kSingleBelow = 2; // a packet walk with fewer live rays continues them one by one
+
+struct Group16 {
+    __m512 ox, oy, oz, tmin, tmax;    // per lane
+    __m512 dx, dy, dz, ix, iy, iz;    // directions and their inverses
+    __m512 nx, ny, nz, fx, fy, fz;    // inverse directions for entries and exits (inv_near/far)
+    __m512 okx, oky, okz, sx, sy, sz; // the watertight test's ray constants
+    int near_off[3];                  // the same for every lane
+    int kx, ky, kz;
+    unsigned valid; // lanes with a valid ray (the others miss)
+};
+
+struct Best16 {
+    __m512 t, u, v;
+    __m512i prim;
+};
+
+// Bitwise float operations without AVX-512DQ (only F and VL are required).
+inline __m512 and_ps(__m512 a, __m512 b) {
+    return _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)));
+}
+inline __m512 or_ps(__m512 a, __m512 b) {
+    return _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)));
+}
+inline __m512 andnot_ps(__m512 a, __m512 b) { // ~a & b
+    return _mm512_castsi512_ps(_mm512_andnot_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)));
+}
+
+inline __m512 pick(int k, __m512 x, __m512 y, __m512 z) {
+    return k == 0 ? x : k == 1 ? y : z;
+}
+
+/// Loads and sets up 16 rays; false unless the valid ones are coherent as described above.
+inline bool make_group16(const Ray* rays, Group16& G) {
+    const float* base = reinterpret_cast<const float*>(rays);
+    const __m512i idx =
+        _mm512_mullo_epi32(_mm512_set_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0),
+                           _mm512_set1_epi32(8));
+    auto gather = [&](const float* p) { // the masked form: no undefined start value
+        return _mm512_mask_i32gather_ps(_mm512_setzero_ps(), 0xFFFF, idx, p, 4);
+    };
+    G.ox = gather(base + 0);
+    G.oy = gather(base + 1);
+    G.oz = gather(base + 2);
+    G.tmin = gather(base + 3);
+    const __m512 dx = G.dx = gather(base + 4);
+    const __m512 dy = G.dy = gather(base + 5);
+    const __m512 dz = G.dz = gather(base + 6);
+    G.tmax = gather(base + 7);
+    const __m512 zero = _mm512_setzero_ps();
+    // setup_ray's validity, lane by lane.
+    auto finite = [&](__m512 x) {
+        return _mm512_cmp_ps_mask(_mm512_sub_ps(x, x), zero, _CMP_EQ_OQ);
+    };
+    unsigned valid = finite(G.ox) & finite(G.oy) & finite(G.oz) & finite(dx) & finite(dy) &
+                     finite(dz) & _mm512_cmp_ps_mask(G.tmin, G.tmax, _CMP_LE_OQ);
+    valid &= ~(_mm512_cmp_ps_mask(dx, zero, _CMP_EQ_OQ) & _mm512_cmp_ps_mask(dy, zero, _CMP_EQ_OQ) &
+               _mm512_cmp_ps_mask(dz, zero, _CMP_EQ_OQ));
+    G.valid = valid;
+    if (!valid || (_mm512_cmp_ps_mask(G.tmin, zero, _CMP_GE_OQ) & valid) != valid)
+        return false;
+    // One octant and one dominant axis for all valid lanes.
+    const __m512i izero = _mm512_setzero_si512();
+    const unsigned neg[3] = {_mm512_cmplt_epi32_mask(_mm512_castps_si512(dx), izero) & valid,
+                             _mm512_cmplt_epi32_mask(_mm512_castps_si512(dy), izero) & valid,
+                             _mm512_cmplt_epi32_mask(_mm512_castps_si512(dz), izero) & valid};
+    for (int k = 0; k < 3; ++k)
+        if (neg[k] != 0 && neg[k] != valid)
+            return false;
+    const __m512 sign = _mm512_set1_ps(-0.0f);
+    const __m512 ax = andnot_ps(sign, dx), ay = andnot_ps(sign, dy), az = andnot_ps(sign, dz);
+    const unsigned xy = _mm512_cmp_ps_mask(ax, ay, _CMP_GT_OQ),
+                   xz = _mm512_cmp_ps_mask(ax, az, _CMP_GT_OQ),
+                   yz = _mm512_cmp_ps_mask(ay, az, _CMP_GT_OQ);
+    const unsigned z0 = xy & xz & valid, z1 = ~xy & yz & valid;
+    const int kz = z0 == valid ? 0 : z1 == valid ? 1 : (z0 | z1) == 0 ? 2 : -1;
+    if (kz < 0)
+        return false;
+    G.kz = kz;
+    G.kx = kz == 2 ? 0 : kz + 1;
+    G.ky = G.kx == 2 ? 0 : G.kx + 1;
+    if (neg[kz]) {
+        const int k = G.kx;
+        G.kx = G.ky;
+        G.ky = k;
+    }
+    for (int k = 0; k < 3; ++k)
+        G.near_off[k] = neg[k] ? 8 : 0;
+    // Inverse directions with |d| clamped to >= 1e-30, sign kept (setup_ray).
+    const __m512 tiny = _mm512_set1_ps(1e-30f), one = _mm512_set1_ps(1.0f);
+    auto inverse = [&](__m512 d, __m512 a) {
+        const __mmask16 small = _mm512_cmp_ps_mask(a, tiny, _CMP_LT_OQ);
+        const __m512 clamped = _mm512_mask_blend_ps(small, d, or_ps(and_ps(d, sign), tiny));
+        return _mm512_div_ps(one, clamped);
+    };
+    const __m512 ix = G.ix = inverse(dx, ax), iy = G.iy = inverse(dy, ay),
+                 iz = G.iz = inverse(dz, az);
+    const __m512 down = _mm512_set1_ps(kSlackDown), up = _mm512_set1_ps(kSlackUp);
+    G.nx = _mm512_mul_ps(ix, down);
+    G.ny = _mm512_mul_ps(iy, down);
+    G.nz = _mm512_mul_ps(iz, down);
+    G.fx = _mm512_mul_ps(ix, up);
+    G.fy = _mm512_mul_ps(iy, up);
+    G.fz = _mm512_mul_ps(iz, up);
+    const __m512 dkz = pick(G.kz, dx, dy, dz);
+    G.sx = _mm512_div_ps(pick(G.kx, dx, dy, dz), dkz);
+    G.sy = _mm512_div_ps(pick(G.ky, dx, dy, dz), dkz);
+    G.sz = _mm512_div_ps(one, dkz);
+    G.okx = pick(G.kx, G.ox, G.oy, G.oz);
+    G.oky = pick(G.ky, G.ox, G.oy, G.oz);
+    G.okz = pick(G.kz, G.ox, G.oy, G.oz);
+    return true;
+}
+
+/// The interval hull of a group, for the frustum walk.
+struct Hull16 {
+    __m256 o_lo[3], o_hi[3], i_lo[3], i_hi[3]; // per axis: the range of origins and 1/dir
+    float tmin;
+};
+
+/// The smallest and largest of the lanes in `m` (+inf and -inf when none). (Not GCC 12's
+/// _mm512_mask_reduce_*, whose header trips -Wmaybe-uninitialized.)
+inline float lane_min(__m512 v, unsigned m) {
+    const __m512 x =
+        _mm512_mask_blend_ps(static_cast<__mmask16>(m), _mm512_set1_ps(__builtin_inff()), v);
+    const __m256 a =
+        _mm256_min_ps(_mm512_castps512_ps256(x),
+                      _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(x), 1)));
+    __m128 b = _mm_min_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps(a, 1));
+    b = _mm_min_ps(b, _mm_movehl_ps(b, b));
+    b = _mm_min_ss(b, _mm_shuffle_ps(b, b, 1));
+    return _mm_cvtss_f32(b);
+}
+inline float lane_max(__m512 v, unsigned m) {
+    const __m512 x =
+        _mm512_mask_blend_ps(static_cast<__mmask16>(m), _mm512_set1_ps(-__builtin_inff()), v);
+    const __m256 a =
+        _mm256_max_ps(_mm512_castps512_ps256(x),
+                      _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(x), 1)));
+    __m128 b = _mm_max_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps(a, 1));
+    b = _mm_max_ps(b, _mm_movehl_ps(b, b));
+    b = _mm_max_ss(b, _mm_shuffle_ps(b, b, 1));
+    return _mm_cvtss_f32(b);
+}
+
+/// The hull of the valid lanes, when the group's beam is at most `limit` wide where it leaves
+/// the scene (origin spread plus the spread of unit directions times the distance travelled);
+/// false when it is wider.
+inline bool make_hull16(const Group16& G, const BvhView& bvh, Hull16& H) {
+    const unsigned m = G.valid;
+    const __m512 inv[3] = {G.ix, G.iy, G.iz};
+    const __m512 org[3] = {G.ox, G.oy, G.oz};
+    const __m512 dx = G.dx, dy = G.dy, dz = G.dz;
+    const __m512 len2 = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                                      _mm512_mul_ps(dz, dz));
+    const __m512 rlen = _mm512_rsqrt14_ps(len2);
+    const __m512 unit[3] = {_mm512_mul_ps(dx, rlen), _mm512_mul_ps(dy, rlen),
+                            _mm512_mul_ps(dz, rlen)};
+    float width = 0, spread = 0;
+    __m512 c2 = _mm512_setzero_ps();
+    for (int k = 0; k < 3; ++k) {
+        width = max_f(width, lane_max(org[k], m) - lane_min(org[k], m));
+        spread = max_f(spread, lane_max(unit[k], m) - lane_min(unit[k], m));
+        const __m512 d = _mm512_sub_ps(org[k], _mm512_set1_ps(bvh.center[k]));
+        c2 = _mm512_add_ps(c2, _mm512_mul_ps(d, d));
+    }
+    const __m512 reach =
+        _mm512_min_ps(_mm512_mul_ps(G.tmax, _mm512_mul_ps(len2, rlen)),
+                      _mm512_add_ps(_mm512_sqrt_ps(c2), _mm512_set1_ps(bvh.radius)));
+    if (!(width + spread * lane_max(reach, m) <= bvh.beam_limit))
+        return false;
+    for (int k = 0; k < 3; ++k) {
+        H.o_lo[k] = _mm256_set1_ps(lane_min(org[k], m));
+        H.o_hi[k] = _mm256_set1_ps(lane_max(org[k], m));
+        H.i_lo[k] = _mm256_set1_ps(lane_min(inv[k], m));
+        H.i_hi[k] = _mm256_set1_ps(lane_max(inv[k], m));
+    }
+    H.tmin = lane_min(G.tmin, m);
+    return true;
+}
+
+/// Bit i set when child i's box can hold a hit of some ray of the hull in [tmin, t_max];
+/// near[i] is a lower bound of every ray's entry distance.
+inline unsigned hull_node(const Bvh8Node& n, const Hull16& H, const Group16& G, float t_max,
+                          float near[8]) {
+    const __m256 down = _mm256_set1_ps(kHullSlackDown), up = _mm256_set1_ps(kHullSlackUp);
+    __m256 e_near = _mm256_set1_ps(H.tmin), e_far = _mm256_set1_ps(t_max);
+    for (int k = 0; k < 3; ++k) {
+        const __m256 p = _mm256_load_ps(n.bounds + 16 * k + G.near_off[k]);
+        const __m256 q = _mm256_load_ps(n.bounds + 16 * k + 8 - G.near_off[k]);
+        // (plane - origin) * inverse over both ranges: the extreme products are at corners.
+        const __m256 a1 = _mm256_sub_ps(p, H.o_hi[k]), a2 = _mm256_sub_ps(p, H.o_lo[k]);
+        __m256 lo = _mm256_min_ps(
+            _mm256_min_ps(_mm256_mul_ps(a1, H.i_lo[k]), _mm256_mul_ps(a1, H.i_hi[k])),
+            _mm256_min_ps(_mm256_mul_ps(a2, H.i_lo[k]), _mm256_mul_ps(a2, H.i_hi[k])));
+        const __m256 b1 = _mm256_sub_ps(q, H.o_hi[k]), b2 = _mm256_sub_ps(q, H.o_lo[k]);
+        __m256 hi = _mm256_max_ps(
+            _mm256_max_ps(_mm256_mul_ps(b1, H.i_lo[k]), _mm256_mul_ps(b1, H.i_hi[k])),
+            _mm256_max_ps(_mm256_mul_ps(b2, H.i_lo[k]), _mm256_mul_ps(b2, H.i_hi[k])));
+        lo = _mm256_min_ps(_mm256_mul_ps(lo, down), _mm256_mul_ps(lo, up));
+        hi = _mm256_max_ps(_mm256_mul_ps(hi, down), _mm256_mul_ps(hi, up));
+        e_near = _mm256_max_ps(e_near, lo);
+        e_far = _mm256_min_ps(e_far, hi);
+    }
+    _mm256_storeu_ps(near, e_near);
+    return static_cast<unsigned>(_mm256_cmp_ps_mask(e_near, e_far, _CMP_LE_OQ));
+}
+
+/// Child `c`'s box against every ray of the group by the single-ray (non-robust) box test:
+/// the lanes that enter it before their best hit, and their entry distances.
+inline unsigned group_child(const Bvh8Node& n, int c, const Group16& G, __m512 best_t,
+                            __m512& t_near) {
+    const float* b = n.bounds + c;
+    const __m512 tnx = _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(b[G.near_off[0]]), G.ox), G.nx);
+    const __m512 tfx =
+        _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(b[8 - G.near_off[0]]), G.ox), G.fx);
+    const __m512 tny =
+        _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(b[16 + G.near_off[1]]), G.oy), G.ny);
+    const __m512 tfy =
+        _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(b[24 - G.near_off[1]]), G.oy), G.fy);
+    const __m512 tnz =
+        _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(b[32 + G.near_off[2]]), G.oz), G.nz);
+    const __m512 tfz =
+        _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(b[40 - G.near_off[2]]), G.oz), G.fz);
+    t_near = _mm512_max_ps(_mm512_max_ps(_mm512_max_ps(tnx, tny), tnz), G.tmin);
+    const __m512 t_far = _mm512_min_ps(_mm512_min_ps(_mm512_min_ps(tfx, tfy), tfz), best_t);
+    return _mm512_cmp_ps_mask(t_near, t_far, _CMP_LE_OQ);
+}
+
+/// One triangle (lane `tri` of `pk`) against the lanes in `active`; updates `best` where it is
+/// closer (ties to the lower id) and returns those lanes.
+inline unsigned group_triangle(const TriPacket4& pk, int tri, const Group16& G, unsigned active,
+                               Best16& best) {
+    const __m512 a_kx = _mm512_sub_ps(_mm512_set1_ps(pk.p[0][G.kx][tri]), G.okx);
+    const __m512 a_ky = _mm512_sub_ps(_mm512_set1_ps(pk.p[0][G.ky][tri]), G.oky);
+    const __m512 a_kz = _mm512_sub_ps(_mm512_set1_ps(pk.p[0][G.kz][tri]), G.okz);
+    const __m512 b_kx = _mm512_sub_ps(_mm512_set1_ps(pk.p[1][G.kx][tri]), G.okx);
+    const __m512 b_ky = _mm512_sub_ps(_mm512_set1_ps(pk.p[1][G.ky][tri]), G.oky);
+    const __m512 b_kz = _mm512_sub_ps(_mm512_set1_ps(pk.p[1][G.kz][tri]), G.okz);
+    const __m512 c_kx = _mm512_sub_ps(_mm512_set1_ps(pk.p[2][G.kx][tri]), G.okx);
+    const __m512 c_ky = _mm512_sub_ps(_mm512_set1_ps(pk.p[2][G.ky][tri]), G.oky);
+    const __m512 c_kz = _mm512_sub_ps(_mm512_set1_ps(pk.p[2][G.kz][tri]), G.okz);
+    const __m512 ax = _mm512_sub_ps(a_kx, _mm512_mul_ps(G.sx, a_kz));
+    const __m512 ay = _mm512_sub_ps(a_ky, _mm512_mul_ps(G.sy, a_kz));
+    const __m512 bx = _mm512_sub_ps(b_kx, _mm512_mul_ps(G.sx, b_kz));
+    const __m512 by = _mm512_sub_ps(b_ky, _mm512_mul_ps(G.sy, b_kz));
+    const __m512 cx = _mm512_sub_ps(c_kx, _mm512_mul_ps(G.sx, c_kz));
+    const __m512 cy = _mm512_sub_ps(c_ky, _mm512_mul_ps(G.sy, c_kz));
+    __m512 U = _mm512_sub_ps(_mm512_mul_ps(cx, by), _mm512_mul_ps(cy, bx));
+    __m512 V = _mm512_sub_ps(_mm512_mul_ps(ax, cy), _mm512_mul_ps(ay, cx));
+    __m512 W = _mm512_sub_ps(_mm512_mul_ps(bx, ay), _mm512_mul_ps(by, ax));
+    const __m512 zero = _mm512_setzero_ps();
+    const unsigned zm =
+        (static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_EQ_OQ)) |
+         _mm512_cmp_ps_mask(V, zero, _CMP_EQ_OQ) | _mm512_cmp_ps_mask(W, zero, _CMP_EQ_OQ)) &
+        active;
+    if (zm) { // rare: an edge function exactly 0 in float; redo those lanes in double
+        alignas(64) float axs[16], ays[16], bxs[16], bys[16], cxs[16], cys[16], us[16], vs[16],
+            ws[16];
+        _mm512_store_ps(axs, ax);
+        _mm512_store_ps(ays, ay);
+        _mm512_store_ps(bxs, bx);
+        _mm512_store_ps(bys, by);
+        _mm512_store_ps(cxs, cx);
+        _mm512_store_ps(cys, cy);
+        _mm512_store_ps(us, U);
+        _mm512_store_ps(vs, V);
+        _mm512_store_ps(ws, W);
+        for (int l = 0; l < 16; ++l)
+            if (zm & (1u << l))
+                edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l], vs[l],
+                                      ws[l]);
+        U = _mm512_load_ps(us);
+        V = _mm512_load_ps(vs);
+        W = _mm512_load_ps(ws);
+    }
+    const unsigned neg = static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_LT_OQ)) |
+                         _mm512_cmp_ps_mask(V, zero, _CMP_LT_OQ) |
+                         _mm512_cmp_ps_mask(W, zero, _CMP_LT_OQ);
+    const unsigned pos = static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_GT_OQ)) |
+                         _mm512_cmp_ps_mask(V, zero, _CMP_GT_OQ) |
+                         _mm512_cmp_ps_mask(W, zero, _CMP_GT_OQ);
+    const unsigned inside = ~(neg & pos) & active;
+    if (!inside)
+        return 0;
+    const __m512 det = _mm512_add_ps(_mm512_add_ps(U, V), W);
+    const __m512 T = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(U, _mm512_mul_ps(G.sz, a_kz)),
+                                                 _mm512_mul_ps(V, _mm512_mul_ps(G.sz, b_kz))),
+                                   _mm512_mul_ps(W, _mm512_mul_ps(G.sz, c_kz)));
+    const __m512 inv = _mm512_div_ps(_mm512_set1_ps(1.0f), det);
+    const __m512 tt = _mm512_mul_ps(T, inv);
+    const __m512i prim = _mm512_set1_epi32(static_cast<int>(pk.prim[tri]));
+    const __mmask16 ok = _mm512_cmp_ps_mask(det, zero, _CMP_NEQ_UQ) &
+                         _mm512_cmp_ps_mask(tt, G.tmin, _CMP_GE_OQ) &
+                         _mm512_cmp_ps_mask(tt, best.t, _CMP_LE_OQ) & inside;
+    if (!ok)
+        return 0;
+    const __mmask16 closer = _mm512_mask_cmp_ps_mask(ok, tt, best.t, _CMP_LT_OQ) |
+                             (_mm512_mask_cmp_ps_mask(ok, tt, best.t, _CMP_EQ_OQ) &
+                              _mm512_cmplt_epu32_mask(prim, best.prim));
+    best.t = _mm512_mask_mov_ps(best.t, closer, tt);
+    best.u = _mm512_mask_mov_ps(best.u, closer, _mm512_mul_ps(V, inv));
+    best.v = _mm512_mask_mov_ps(best.v, closer, _mm512_mul_ps(W, inv));
+    best.prim = _mm512_mask_mov_epi32(best.prim, closer, prim);
+    return closer;
+}
+
+/// A leaf's triangles against the lanes in `active`; returns the lanes whose best hit changed.
+/// Any-hit: stops at the first hit of every lane.
+template <bool AnyHit>
+inline unsigned group_leaf(const BvhView& bvh, std::uint32_t ref, const Group16& G, unsigned active,
+                           Best16& best) {
+    const std::uint32_t first = ref & ((1u << 27) - 1);
+    const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+    unsigned changed = 0;
+    for (std::uint32_t k = 0; k < count; ++k) {
+        const TriPacket4& pk = bvh.packets[first + k];
+        for (int tri = 0; tri < 4; ++tri) {
+            if (pk.prim[tri] == kInvalidPrim)
+                continue;
+            const unsigned hit = group_triangle(pk, tri, G, active, best);
+            changed |= hit;
+            if constexpr (AnyHit) {
+                active &= ~hit;
+                if (!active)
+                    return changed;
+            }
+        }
+    }
+    return changed;
+}
+
+/// The frustum walk of a group with a narrow beam.
+template <bool AnyHit>
+void trace_hull16(const BvhView& bvh, const Group16& G, const Hull16& H, Best16& best) {
+    unsigned active = G.valid;
+    float far = lane_max(best.t, active);
+    StackEntry stack[kStackSize];
+    int sp = 0;
+    std::uint32_t ref = bvh.root;
+    for (;;) {
+        if (ref & kLeafBit) {
+            const unsigned changed = group_leaf<AnyHit>(bvh, ref, G, active, best);
+            if (changed) {
+                if constexpr (AnyHit) {
+                    active &= ~changed;
+                    if (!active)
+                        return;
+                }
+                far = lane_max(best.t, active);
+            }
+        } else {
+            const Bvh8Node& node = bvh.nodes[ref];
+            float dist[8];
+            unsigned m = hull_node(node, H, G, far, dist);
+            if (m) {
+                const int first = __builtin_ctz(m);
+                m &= m - 1;
+                if (!m) {
+                    ref = node.child[first].bits;
+                    continue;
+                }
+                // Push far to near (insertion sort by decreasing distance); go to the nearest.
+                const int base = sp;
+                stack[sp++] = {node.child[first].bits, dist[first]};
+                while (m) {
+                    const int i = __builtin_ctz(m);
+                    m &= m - 1;
+                    StackEntry e{node.child[i].bits, dist[i]};
+                    int j = sp++;
+                    while (j > base && stack[j - 1].dist < e.dist) {
+                        stack[j] = stack[j - 1];
+                        --j;
+                    }
+                    stack[j] = e;
+                }
+                ref = stack[--sp].ref;
+                continue;
+            }
+        }
+        for (;;) { // pop the next entry some ray can still reach
+            if (sp == 0)
+                return;
+            const StackEntry& e = stack[--sp];
+            if (e.dist <= far) {
+                ref = e.ref;
+                break;
+            }
+        }
+    }
+}
+
+/// Continues the lanes in `lanes` as single-ray walks from `from`, merging their results.
+template <class Ops, bool AnyHit>
+void finish_single(const BvhView& bvh, const Ray* rays, std::uint32_t from, unsigned lanes,
+                   Best16& best) {
+    alignas(64) float t[16], u[16], v[16];
+    alignas(64) std::uint32_t p[16];
+    _mm512_store_ps(t, best.t);
+    _mm512_store_ps(u, best.u);
+    _mm512_store_ps(v, best.v);
+    _mm512_store_si512(p, best.prim);
+    while (lanes) {
+        const int l = __builtin_ctz(lanes);
+        lanes &= lanes - 1;
+        float r[8];
+        __builtin_memcpy(r, &rays[l], sizeof r);
+        Walker<Ops> w;
+        if (!w.resume(r, from, t[l], u[l], v[l], p[l]))
+            continue;
+        while (w.template step<AnyHit, false, false>(bvh, nullptr)) {
+        }
+        t[l] = w.best_t;
+        u[l] = w.best_u;
+        v[l] = w.best_v;
+        p[l] = w.best_prim;
+    }
+    best.t = _mm512_load_ps(t);
+    best.u = _mm512_load_ps(u);
+    best.v = _mm512_load_ps(v);
+    best.prim = _mm512_load_si512(p);
+}
+
+struct GroupEntry {
+    std::uint32_t ref;
+    std::uint32_t mask;
+    float dist; // the smallest entry distance of its lanes
+};
+
+/// The packet walk of a coherent group with a wide beam.
+template <class Ops, bool AnyHit>
+void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best16& best) {
+    unsigned done = 0; // any-hit lanes that have their hit
+    GroupEntry stack[kStackSize];
+    alignas(64) float near[kStackSize][16]; // the lanes' entry distances of each stack entry
+    int sp = 0;
+    std::uint32_t ref = bvh.root;
+    unsigned mask = G.valid;
+    for (;;) {
+        if (__builtin_popcount(mask) < kSingleBelow) {
+            finish_single<Ops, AnyHit>(bvh, rays, ref, mask, best);
+            if constexpr (AnyHit)
+                done |= _mm512_cmpneq_epu32_mask(best.prim, _mm512_set1_epi32(-1)) & mask;
+        } else if (ref & kLeafBit) {
+            const unsigned changed = group_leaf<AnyHit>(bvh, ref, G, mask, best);
+            if constexpr (AnyHit) {
+                done |= changed;
+                if (done == G.valid)
+                    return;
+            }
+        } else {
+            const Bvh8Node& node = bvh.nodes[ref];
+            GroupEntry kids[8];
+            __m512 kid_near[8];
+            int nk = 0;
+            for (int c = 0; c < 8; ++c) {
+                if (node.child[c].bits == kEmptyRef)
+                    continue;
+                __m512 t_near;
+                const unsigned m = group_child(node, c, G, best.t, t_near) & mask;
+                if (!m)
+                    continue;
+                const GroupEntry e{node.child[c].bits, m, AnyHit ? 0.0f : lane_min(t_near, m)};
+                int j = nk++;
+                if constexpr (!AnyHit) // nearest last
+                    while (j > 0 && kids[j - 1].dist < e.dist) {
+                        kids[j] = kids[j - 1];
+                        kid_near[j] = kid_near[j - 1];
+                        --j;
+                    }
+                kids[j] = e;
+                kid_near[j] = t_near;
+            }
+            if (nk > 0) {
+                for (int i = 0; i + 1 < nk; ++i) {
+                    _mm512_store_ps(near[sp], kid_near[i]);
+                    stack[sp++] = kids[i];
+                }
+                ref = kids[nk - 1].ref;
+                mask = kids[nk - 1].mask;
+                continue;
+            }
+        }
+        // Pop the next entry that a live ray can still reach before its best hit.
+        for (;;) {
+            if (sp == 0)
+                return;
+            --sp;
+            unsigned m = stack[sp].mask & ~done;
+            if constexpr (!AnyHit)
+                m &= _mm512_cmp_ps_mask(_mm512_load_ps(near[sp]), best.t, _CMP_LE_OQ);
+            if (m) {
+                ref = stack[sp].ref;
+                mask = m;
+                break;
+            }
+        }
+    }
+}
+
+/// Sixteen rays as one group when they are coherent; otherwise trace_range_packets.
+template <class Ops>
+void trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
+    Group16 G;
+    if (!make_group16(rays, G)) {
+        traverse_avx2(bvh, rays, hits, 16, q);
+        return;
+    }
+    Best16 best{_mm512_mask_blend_ps(static_cast<__mmask16>(G.valid), _mm512_setzero_ps(), G.tmax),
+                _mm512_setzero_ps(), _mm512_setzero_ps(),
+                _mm512_set1_epi32(static_cast<int>(kInvalidPrim))};
+    Hull16 H;
+    if (make_hull16(G, bvh, H)) {
+        if (q == Query::AnyHit)
+            trace_hull16<true>(bvh, G, H, best);
+        else
+            trace_hull16<false>(bvh, G, H, best);
+    } else if (q == Query::AnyHit) {
+        trace_packet16<Ops, true>(bvh, rays, G, best);
+    } else {
+        trace_packet16<Ops, false>(bvh, rays, G, best);
+    }
+    alignas(64) float ts[16], us[16], vs[16];
+    alignas(64) std::uint32_t ps[16];
+    _mm512_store_ps(ts, best.t);
+    _mm512_store_ps(us, best.u);
+    _mm512_store_ps(vs, best.v);
+    _mm512_store_si512(ps, best.prim);
+    for (int l = 0; l < 16; ++l) {
+        const bool hit = ((G.valid >> l) & 1) && ps[l] != kInvalidPrim;
+        const float tuv[3] = {hit ? ts[l] : __builtin_inff(), hit ? us[l] : 0.0f,
+                              hit ? vs[l] : 0.0f};
+        store_hit(&hits[l], tuv, hit ? ps[l] : kInvalidPrim);
+    }
+}
+
+template <class Ops>
+void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
+                        Query q) {
+    std::size_t i = 0;
+    if (bvh.root != kEmptyRef)
+        for (; i + 16 <= count; i += 16)
+            trace_group16<Ops>(bvh, rays + i, hits + i, q);
+    if (i < count)
+        traverse_avx2(bvh, rays + i, hits + i, count - i, q);
+}
 
 } // namespace
 
 void traverse_avx512(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                      Query q) noexcept {
-    trace_range_packets<Ops>(bvh, rays, hits, count, q);
+    trace_range_groups<Ops>(bvh, rays, hits, count, q);
 }
 
 } // namespace tritrace::detail

@@ -160,6 +160,22 @@ struct Walker {
         return true;
     }
 
+    /// Resumes a ray's walk at `from`, with the best hit found so far (a packet handing its
+    /// last few rays to single-ray walks). False when the ray must miss.
+    bool resume(const float ray[8], std::uint32_t from, float t, float u, float v,
+                std::uint32_t prim) {
+        if (!setup_ray(ray, pre))
+            return false;
+        regs = Ops::setup(pre);
+        best_t = t;
+        best_u = u;
+        best_v = v;
+        best_prim = prim;
+        ref = from;
+        sp = 0;
+        return true;
+    }
+
     void finish(float out_tuv[3], std::uint32_t& out_prim) const {
         out_tuv[0] = best_prim == kInvalidPrim ? __builtin_inff() : best_t;
         out_tuv[1] = best_u;

@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <limits>
 #include <set>
 
 namespace tritrace {
@@ -431,6 +432,89 @@ TEST(Scene, BvhCacheIsBuiltThenLoadedAndNeverUsedForAnotherMesh) {
     EXPECT_NE(fallback.bvh_cache_status().find("not saved"), std::string::npos);
     EXPECT_EQ(fallback.intersect(test::make_random_rays(54, 1)[0]).prim,
               built.intersect(test::make_random_rays(54, 1)[0]).prim);
+}
+
+} // namespace
+} // namespace tritrace
+
+namespace tritrace {
+namespace {
+
+TEST(Bvh, GroupedBatchesMatchSingleRaysAndTheOracle) {
+    // Large coherent batches go through 16-ray groups on the AVX-512 path: frustum walks for
+    // narrow beams (fine camera rays), packet walks that hand their last rays to single-ray
+    // walks for wide ones (coarse camera, shadow rays). Mixed into the groups: invalid rays,
+    // t_min < 0, finite segments, a zero direction. Every path must give the single-ray hits.
+    TriangleMesh mesh = test::make_icosphere(4);
+    const TriangleMesh soup = test::make_random_triangles(7, 400);
+    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+    mesh.vertices.insert(mesh.vertices.end(), soup.vertices.begin(), soup.vertices.end());
+    for (const auto& t : soup.triangles)
+        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    const Scene scene(mesh);
+    Bvh bvh = Bvh::build(mesh);
+    Bvh reference = Bvh::build(mesh);
+    reference.set_simd_path(SimdPath::Scalar);
+    std::vector<std::vector<Ray>> sets;
+    for (int res : {48, 400}) {
+        const Camera cam(Camera::frame(mesh.bounds(), res, res));
+        sets.push_back(make_primary_rays(cam));
+        sets.push_back(make_secondary_rays(scene, sets.back(), RaySetKind::Shadow));
+    }
+    { // From inside the sphere: every ray of every group hits.
+        CameraDesc desc;
+        desc.eye = {0.05f, 0.02f, 0.01f};
+        desc.target = {0, 0, 1};
+        desc.width = desc.height = 200;
+        sets.push_back(make_primary_rays(Camera(desc)));
+    }
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (auto& set : sets)
+        for (std::size_t i = 0; i < set.size(); i += 97) {
+            switch ((i / 97) % 5) {
+            case 0:
+                set[i].dir.x = nan;
+                break;
+            case 1:
+                set[i].t_min = -1.0f;
+                break;
+            case 2:
+                set[i].t_max = 0.5f * set[i].t_max;
+                break;
+            case 3:
+                set[i].dir = {0, 0, 0};
+                break;
+            default:
+                set[i].t_max = 1e-3f;
+            }
+        }
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        for (std::size_t s = 0; s < sets.size(); ++s) {
+            const std::vector<Ray>& set = sets[s];
+            std::vector<Hit> closest(set.size()), any(set.size());
+            bvh.intersect(set, closest, Query::Closest);
+            bvh.intersect(set, any, Query::AnyHit);
+            std::size_t found = 0;
+            for (std::size_t i = 0; i < set.size(); ++i) {
+                SCOPED_TRACE(std::string(to_string(p)) + " set " + std::to_string(s) + " ray " +
+                             std::to_string(i));
+                expect_same_hit(closest[i], reference.intersect(set[i]), i);
+                if (i % 61 == 0)
+                    expect_same_hit(closest[i], oracle.intersect(set[i]), i);
+                ASSERT_EQ(any[i].found(), closest[i].found());
+                if (any[i].found()) {
+                    ++found;
+                    EXPECT_GE(any[i].t, set[i].t_min);
+                    EXPECT_LE(any[i].t, set[i].t_max);
+                    const Ray at{set[i].org, any[i].t, set[i].dir, any[i].t};
+                    EXPECT_TRUE(reference.intersect(at).found()) << "a genuine hit at that t";
+                }
+            }
+            EXPECT_GT(found, set.size() / 20);
+        }
+    }
 }
 
 } // namespace

@@ -106,6 +106,12 @@ public:
     static std::uint64_t mesh_hash(const TriangleMesh& mesh) noexcept;
 
 private:
+    /// What traversal reads, with the coherent-packet hints derived from the tree.
+    struct TraversalHints {
+        float beam_limit = 0, center[3] = {0, 0, 0}, radius = 0;
+    };
+    void update_traversal_hints() noexcept;
+
     LargeVector<Bvh8Node> nodes_;
     LargeVector<TriPacket4> packets_;
     NodeRef root_;
@@ -113,6 +119,7 @@ private:
     std::uint32_t triangle_count_ = 0; ///< of the mesh built from, degenerate ones included
     SimdPath path_ = default_simd_path();
     BvhBuildTimes build_times_;
+    TraversalHints hints_;
 };
 
 } // namespace tritrace
