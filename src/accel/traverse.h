@@ -30,6 +30,8 @@ using TraverseFn = void (*)(const BvhView& bvh, const Ray* rays, Hit* hits, std:
 void traverse_scalar(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
 void traverse_avx2(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
 void traverse_avx512(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
+/// The AVX2 single-ray walk for every ray (no packets), for the AVX-512 path's incoherent rays.
+void traverse_avx2_single(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
 
 /// The scalar walk, also counting the nodes and packets it tests for each ray (counts[2*i] and
 /// counts[2*i+1]). The order of work is the same on every path, so the counts are too.

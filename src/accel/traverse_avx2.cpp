@@ -28,4 +28,9 @@ void traverse_avx2(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t c
     trace_range_packets<Ops>(bvh, rays, hits, count, q);
 }
 
+void traverse_avx2_single(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
+                          Query q) noexcept {
+    trace_range<Ops>(bvh, rays, hits, count, q);
+}
+
 } // namespace tritrace::detail

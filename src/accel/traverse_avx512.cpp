@@ -35,13 +35,14 @@ struct Ops : X86PacketOps {
 // Sixteen consecutive rays of a batch that share a direction octant and the watertight test's
 // permutation (and have t_min >= 0) are set up together, with the single-ray arithmetic lane by
 // lane, and walk the tree as one group:
-//  * a frustum walk when the group's beam is narrow (Bvh::update_traversal_hints): each node is
-//    tested once, against the interval hull of the group's origins and inverse directions,
-//    widened four times as much as the single-ray test widens its own; so it visits every node
-//    that any of its rays would visit alone;
-//  * otherwise a packet walk: each child box is tested against every ray, by the single-ray box
-//    test, and the rays that reach it go on together; when two or fewer remain they finish as
-//    single-ray walks from where they are.
+//  * closest-hit queries with a narrow beam (at most Bvh::update_traversal_hints' beam_limit
+//    wide): a frustum walk, where each node is tested once, against the interval hull of the
+//    group's origins and inverse directions, widened four times as much as the single-ray test
+//    widens its own; so it visits every node that any of its rays would visit alone;
+//  * beams up to kPacketBeam limits wide: a packet walk, where each child box is tested against
+//    every ray by the single-ray box test and the rays that reach it go on together; a lone
+//    live ray finishes as a single-ray walk from where it is;
+//  * wider beams: single-ray walks (packets measured slower there).
 // Leaves test each triangle against the group's live rays with exactly the single-ray watertight
 // arithmetic. A ray's closest hit is therefore the single-ray one bit for bit (the minimum over
 // a superset of the same genuine hits; ties go to the lower id); any-hit queries find a hit
@@ -49,7 +50,8 @@ struct Ops : X86PacketOps {
 
 constexpr float kHullSlackDown = 1.0f - 1.0f / (1 << 18);
 constexpr float kHullSlackUp = 1.0f + 1.0f / (1 << 18);
-constexpr int kSingleBelow = 2; // a packet walk with fewer live rays continues them one by one
+constexpr int kSingleBelow = 2;     // a packet walk continues a lone live ray as a single-ray walk
+constexpr float kPacketBeam = 4.0f; // beams wider than this many beam_limits go ray by ray
 
 struct Group16 {
     __m512 ox, oy, oz, tmin, tmax;    // per lane
@@ -167,6 +169,7 @@ inline bool make_group16(const Ray* rays, Group16& G) {
 struct Hull16 {
     __m256 o_lo[3], o_hi[3], i_lo[3], i_hi[3]; // per axis: the range of origins and 1/dir
     float tmin;
+    float beam; // the beam's width in units of BvhView::beam_limit
 };
 
 /// The smallest and largest of the lanes in `m` (+inf and -inf when none). (Not GCC 12's
@@ -218,7 +221,8 @@ inline bool make_hull16(const Group16& G, const BvhView& bvh, Hull16& H) {
     const __m512 reach =
         _mm512_min_ps(_mm512_mul_ps(G.tmax, _mm512_mul_ps(len2, rlen)),
                       _mm512_add_ps(_mm512_sqrt_ps(c2), _mm512_set1_ps(bvh.radius)));
-    if (!(width + spread * lane_max(reach, m) <= bvh.beam_limit))
+    H.beam = (width + spread * lane_max(reach, m)) / bvh.beam_limit;
+    if (!(H.beam <= 1.0f))
         return false;
     for (int k = 0; k < 3; ++k) {
         H.o_lo[k] = _mm256_set1_ps(lane_min(org[k], m));
@@ -381,25 +385,19 @@ inline unsigned group_leaf(const BvhView& bvh, std::uint32_t ref, const Group16&
     return changed;
 }
 
-/// The frustum walk of a group with a narrow beam.
-template <bool AnyHit>
+/// The frustum walk of a group with a narrow beam, for closest hits. (For any-hit queries it
+/// measured slower than the packet walk: 2.3x slower on a dense triangle soup, as the group
+/// cannot follow each ray's own way down to its first hit.)
 void trace_hull16(const BvhView& bvh, const Group16& G, const Hull16& H, Best16& best) {
-    unsigned active = G.valid;
+    const unsigned active = G.valid;
     float far = lane_max(best.t, active);
     StackEntry stack[kStackSize];
     int sp = 0;
     std::uint32_t ref = bvh.root;
     for (;;) {
         if (ref & kLeafBit) {
-            const unsigned changed = group_leaf<AnyHit>(bvh, ref, G, active, best);
-            if (changed) {
-                if constexpr (AnyHit) {
-                    active &= ~changed;
-                    if (!active)
-                        return;
-                }
+            if (group_leaf<false>(bvh, ref, G, active, best))
                 far = lane_max(best.t, active);
-            }
         } else {
             const Bvh8Node& node = bvh.nodes[ref];
             float dist[8];
@@ -549,9 +547,25 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
     }
 }
 
+/// Direction octant, dominant axis and the sign of t_min: rays with different keys cannot share
+/// a group.
+inline int coherence_key(const Ray& r) {
+    const float ax = abs_f(r.dir.x), ay = abs_f(r.dir.y), az = abs_f(r.dir.z);
+    const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+    return (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
+           (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
+}
+
 /// Sixteen rays as one group when they are coherent; otherwise trace_range_packets.
 template <class Ops>
 void trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
+    // Incoherent rays (diffuse bounces) mostly differ in octant already at the first, middle
+    // or last ray: those groups skip the vector set-up.
+    const int key = coherence_key(rays[0]);
+    if (key != coherence_key(rays[7]) || key != coherence_key(rays[15])) {
+        traverse_avx2_single(bvh, rays, hits, 16, q);
+        return;
+    }
     Group16 G;
     if (!make_group16(rays, G)) {
         traverse_avx2(bvh, rays, hits, 16, q);
@@ -561,11 +575,11 @@ void trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
                 _mm512_setzero_ps(), _mm512_setzero_ps(),
                 _mm512_set1_epi32(static_cast<int>(kInvalidPrim))};
     Hull16 H;
-    if (make_hull16(G, bvh, H)) {
-        if (q == Query::AnyHit)
-            trace_hull16<true>(bvh, G, H, best);
-        else
-            trace_hull16<false>(bvh, G, H, best);
+    if (make_hull16(G, bvh, H) && q == Query::Closest) {
+        trace_hull16(bvh, G, H, best);
+    } else if (!(H.beam <= kPacketBeam)) {
+        traverse_avx2_single(bvh, rays, hits, 16, q);
+        return;
     } else if (q == Query::AnyHit) {
         trace_packet16<Ops, true>(bvh, rays, G, best);
     } else {
