@@ -222,6 +222,12 @@ private:
             make_leaf(node, b, e, box);
             return;
         }
+        // One packet's worth: a leaf costs one packet test, any split at least the traversal
+        // cost, so with a traversal cost of 1 or more there is nothing to search.
+        if (n <= 4 && n <= max_leaf_ && cfg_.traversal_cost >= 1.0f) {
+            make_leaf(node, b, e, box);
+            return;
+        }
         // Small nodes get fewer bins: the sweep's fixed cost would otherwise dominate them.
         const int bins =
             static_cast<int>(std::clamp<std::size_t>(n / 2, 4, static_cast<std::size_t>(bins_)));
@@ -273,12 +279,38 @@ private:
                 }
             }
         };
+        // Two bin sets for alternate primitives, merged at the end: neighbouring primitives
+        // mostly fall into the same bins, and one set would chain every update through the
+        // previous one's store.
+        auto fill2 = [&](std::size_t i0, std::size_t i1, Bins& bins) {
+            if (i1 - i0 < 128) {
+                fill(i0, i1, bins);
+                return;
+            }
+            Bins odd(nb);
+            std::size_t i = i0;
+            for (; i + 1 < i1; i += 2) {
+                const PrimRef& r0 = refs_[i];
+                const PrimRef& r1 = refs_[i + 1];
+                int k0[4], k1[4];
+                binner.bins3(r0, k0);
+                binner.bins3(r1, k1);
+                for (int a = 0; a < 3; ++a) {
+                    bins.box[a][k0[a]].extend(r0);
+                    ++bins.count[a][k0[a]];
+                    odd.box[a][k1[a]].extend(r1);
+                    ++odd.count[a][k1[a]];
+                }
+            }
+            fill(i, i1, bins);
+            bins.merge(odd, nb);
+        };
         Bins bins(nb);
         if (e - b >= kParallelBinning) {
             bins = tbb::parallel_reduce(
                 tbb::blocked_range<std::size_t>(b, e, kParallelBinning / 4), Bins(nb),
                 [&](const tbb::blocked_range<std::size_t>& r, Bins acc) {
-                    fill(r.begin(), r.end(), acc);
+                    fill2(r.begin(), r.end(), acc);
                     return acc;
                 },
                 [&](Bins x, const Bins& y) {
@@ -286,7 +318,7 @@ private:
                     return x;
                 });
         } else {
-            fill(b, e, bins);
+            fill2(b, e, bins);
         }
         Split best;
         for (int a = 0; a < 3; ++a) {
