@@ -26,6 +26,13 @@ constexpr std::size_t kParallelBinning = 1 << 16; // larger nodes are binned by 
 // Below this depth the SAH decides; deeper (adversarial inputs) the range is simply halved,
 // which bounds the depth by kSahDepth + log2(n) and so the traversal stack.
 constexpr int kSahDepth = 64;
+// Spatial splits (BuildQuality::High): bins per axis, the extra references allowed (a fraction
+// of the triangles), and SBVH's alpha: a spatial split is searched only where the best object
+// split's children overlap by more than this fraction of the root's area.
+constexpr int kSpatialBins = 32;
+constexpr double kSpatialBudget = 0.25;
+constexpr float kSpatialAlpha = 1e-5f;
+constexpr std::size_t kSpatialMinRefs = 16; // smaller nodes: object splits only (measured)
 
 /// A box as two 4-float vectors (the 4th lane unused), matching PrimRef's two halves so one SSE
 /// min and one max extend it. Portable loops where SSE2 is not available.
@@ -146,9 +153,10 @@ struct Binner {
 
 class Builder {
 public:
-    Builder(LargeVector<PrimRef>& refs, const BvhBuildConfig& cfg)
+    Builder(LargeVector<PrimRef>& refs, const BvhBuildConfig& cfg, const TriangleMesh* mesh)
         : refs_(refs)
         , cfg_(cfg)
+        , mesh_(cfg.quality == BuildQuality::High ? mesh : nullptr)
         , bins_(cfg.quality == BuildQuality::Fast   ? 8
                 : cfg.quality == BuildQuality::High ? 64
                                                     : 16)
@@ -158,12 +166,19 @@ public:
         Bvh2 out;
         if (refs_.empty())
             return out;
-        out.nodes.resize(2 * refs_.size() - 1); // default-initialised: no clearing
+        const std::size_t n = refs_.size();
+        total_ = n;
+        // Spatial splits write their extra references into slack after each node's run.
+        const std::size_t capacity =
+            mesh_ ? n + static_cast<std::size_t>(kSpatialBudget * static_cast<double>(n)) : n;
+        refs_.resize(capacity);
+        out.nodes.resize(2 * capacity - 1); // default-initialised: no clearing
         nodes_ = out.nodes.data();
         next_node_ = 1;
         Box4 box = Box4::empty(), cbox = Box4::empty();
-        bounds(0, refs_.size(), box, cbox);
-        build(0, 0, refs_.size(), box, cbox, 0);
+        bounds(0, n, box, cbox);
+        root_area_ = box.half_area();
+        build(0, 0, n, capacity, box, cbox, 0);
         if (cancelled_)
             throw BuildCancelled();
         out.node_count = next_node_.load();
@@ -213,8 +228,9 @@ private:
     /// (as Embree's "block size"): this fills the SIMD lanes and keeps leaves few.
     static float packets(std::size_t n) { return static_cast<float>((n + 3) / 4); }
 
-    void build(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, const Box4& cbox,
-               int depth) {
+    /// Node `node` over refs [b, e), which may grow into [e, x) by spatial splits.
+    void build(std::uint32_t node, std::size_t b, std::size_t e, std::size_t x, const Box4& box,
+               const Box4& cbox, int depth) {
         if (cancelled_.load(std::memory_order_relaxed))
             return;
         const std::size_t n = e - b;
@@ -233,23 +249,50 @@ private:
             static_cast<int>(std::clamp<std::size_t>(n / 2, 4, static_cast<std::size_t>(bins_)));
         const Binner binner(cbox, bins);
         const Split split = depth < kSahDepth ? find_split(b, e, binner) : Split{};
+        SpatialSplit spatial;
+        if (mesh_ && depth < kSahDepth && x > e && n >= kSpatialMinRefs) {
+            Box4 overlap = split.left; // SBVH's criterion
+            for (int k = 0; k < 3; ++k) {
+                overlap.lo[k] = std::max(overlap.lo[k], split.right.lo[k]);
+                overlap.hi[k] = std::min(overlap.hi[k], split.right.hi[k]);
+            }
+            if (split.axis < 0 || overlap.half_area() > kSpatialAlpha * root_area_)
+                spatial = find_spatial_split(b, e, box);
+            if (spatial.axis >= 0 &&
+                (!(spatial.cost < split.cost) || spatial.left + spatial.right > n + (x - e)))
+                spatial.axis = -1; // not better, or no room for the extra references
+        }
+        const float best_cost = spatial.axis >= 0 ? spatial.cost : split.cost;
         const float area = box.half_area();
-        const float split_cost = cfg_.traversal_cost + (area > 0 ? split.cost / area : packets(n));
-        if (n <= max_leaf_ && (split.axis < 0 || packets(n) <= split_cost)) {
+        const float split_cost = cfg_.traversal_cost + (area > 0 ? best_cost / area : packets(n));
+        if (n <= max_leaf_ && ((split.axis < 0 && spatial.axis < 0) || packets(n) <= split_cost)) {
             make_leaf(node, b, e, box);
             return;
         }
         Box4 lbox = Box4::empty(), lcbox = Box4::empty(), rbox = Box4::empty(),
              rcbox = Box4::empty();
-        std::size_t mid = split.axis < 0 ? b : partition(b, e, split, binner, lcbox, rcbox);
-        if (mid == b || mid == e) {
-            // All centroids in one place (coincident triangles) or past the depth cap: halve.
-            mid = b + n / 2;
-            bounds(b, mid, lbox, lcbox);
-            bounds(mid, e, rbox, rcbox);
+        std::size_t lb = b, le, rb, re, rx = x;
+        if (spatial.axis >= 0 && spatial_partition(b, e, x, box, spatial, le, rb, re)) {
+            bounds(lb, le, lbox, lcbox);
+            bounds(rb, re, rbox, rcbox);
         } else {
-            lbox = split.left;
-            rbox = split.right;
+            std::size_t mid = split.axis < 0 ? b : partition(b, e, split, binner, lcbox, rcbox);
+            if (mid == b || mid == e) {
+                // All centroids in one place (coincident triangles) or past the depth cap: halve.
+                mid = b + n / 2;
+                bounds(b, mid, lbox, lcbox);
+                bounds(mid, e, rbox, rcbox);
+            } else {
+                lbox = split.left;
+                rbox = split.right;
+            }
+            // Share the slack in proportion to the children's sizes: move the right run up.
+            const std::size_t slack = (x - e) * (mid - b) / n;
+            if (slack > 0)
+                std::copy_backward(refs_.data() + mid, refs_.data() + e, refs_.data() + e + slack);
+            le = mid;
+            rb = mid + slack;
+            re = e + slack;
         }
         const std::uint32_t left = next_node_.fetch_add(2);
         Bvh2Node& out = nodes_[node];
@@ -258,12 +301,208 @@ private:
         out.second = left + 1;
         out.count = 0;
         if (n >= kParallelRecursion)
-            tbb::parallel_invoke([&] { build(left, b, mid, lbox, lcbox, depth + 1); },
-                                 [&] { build(left + 1, mid, e, rbox, rcbox, depth + 1); });
+            tbb::parallel_invoke([&] { build(left, lb, le, rb, lbox, lcbox, depth + 1); },
+                                 [&] { build(left + 1, rb, re, rx, rbox, rcbox, depth + 1); });
         else {
-            build(left, b, mid, lbox, lcbox, depth + 1);
-            build(left + 1, mid, e, rbox, rcbox, depth + 1);
+            build(left, lb, le, rb, lbox, lcbox, depth + 1);
+            build(left + 1, rb, re, rx, rbox, rcbox, depth + 1);
         }
+    }
+
+    // ---- spatial splits --------------------------------------------------------------------
+
+    struct SpatialSplit {
+        int axis = -1;
+        int bin = 0;     // references ending in bins [0, bin] go left, starting after it right
+        float plane = 0; // the boundary after `bin`
+        float cost = std::numeric_limits<float>::infinity();
+        std::size_t left = 0, right = 0; // reference counts, straddlers on both sides
+    };
+
+    /// The spatial bins of one axis of a node's box: their boundaries, computed one way for
+    /// binning and partitioning alike.
+    struct SpatialBins {
+        int count; // a quarter of the node's references, 4 to kSpatialBins
+        float plane[kSpatialBins + 1];
+        float lo, scale;
+
+        SpatialBins(const Box4& box, int a, std::size_t refs)
+            : count(static_cast<int>(
+                  std::clamp<std::size_t>(refs / 4, 4, static_cast<std::size_t>(kSpatialBins))))
+            , lo(box.lo[a])
+            , scale(static_cast<float>(count) / (box.hi[a] - box.lo[a])) {
+            for (int k = 0; k <= count; ++k)
+                plane[k] = box.lo[a] + (box.hi[a] - box.lo[a]) *
+                                           (static_cast<float>(k) / static_cast<float>(count));
+            plane[count] = box.hi[a];
+        }
+        /// The bin holding coordinate v: plane[k] <= v < plane[k + 1] (clamped to the box).
+        int bin(float v) const {
+            int k = std::clamp(static_cast<int>((v - lo) * scale), 0, count - 1);
+            while (k > 0 && v < plane[k])
+                --k;
+            while (k < count - 1 && v >= plane[k + 1])
+                ++k;
+            return k;
+        }
+    };
+
+    /// The box of the part of triangle `r.id` with lo <= x_a <= hi, within r's box: the
+    /// corners and edge crossings inside the slab, widened by 2^-20 of their magnitude against
+    /// the rounding of the crossings (the slab's own planes are exact). Empty when nothing is
+    /// left.
+    Box4 clip(const PrimRef& r, int a, float lo, float hi) const {
+        const auto v = mesh_->corners(r.id);
+        Box4 out = Box4::empty();
+        auto add = [&](const Vec3& p) {
+            const float c[4] = {p.x, p.y, p.z, 0};
+            out.extend(c, c);
+        };
+        for (int i = 0; i < 3; ++i) {
+            const Vec3 p = v[i], q = v[(i + 1) % 3];
+            if (p[a] >= lo && p[a] <= hi)
+                add(p);
+            for (const float plane : {lo, hi}) {
+                if ((p[a] < plane) == (q[a] < plane) || p[a] == q[a])
+                    continue;
+                const float t = (plane - p[a]) / (q[a] - p[a]);
+                Vec3 c = p + (q - p) * t;
+                c[a] = plane;
+                add(c);
+            }
+        }
+        if (out.lo[0] > out.hi[0])
+            return out;
+        for (int k = 0; k < 3; ++k) {
+            const float m = std::max(std::fabs(out.lo[k]), std::fabs(out.hi[k]));
+            const float pad = m * (1.0f / (1 << 20)) + std::numeric_limits<float>::min();
+            out.lo[k] = std::max(out.lo[k] - pad, r.lo[k]);
+            out.hi[k] = std::min(out.hi[k] + pad, r.hi[k]);
+        }
+        out.lo[a] = std::max(out.lo[a], lo);
+        out.hi[a] = std::min(out.hi[a], hi);
+        if (out.lo[0] > out.hi[0] || out.lo[1] > out.hi[1] || out.lo[2] > out.hi[2])
+            return Box4::empty();
+        return out;
+    }
+
+    SpatialSplit find_spatial_split(std::size_t b, std::size_t e, const Box4& box) const {
+        SpatialSplit best;
+        for (int a = 0; a < 3; ++a) {
+            if (!(box.hi[a] > box.lo[a]))
+                continue;
+            const SpatialBins sb(box, a, e - b);
+            const int nb = sb.count;
+            Box4 bin_box[kSpatialBins];
+            std::uint32_t enter[kSpatialBins] = {}, exit[kSpatialBins] = {};
+            for (Box4& bb : bin_box)
+                bb = Box4::empty();
+            for (std::size_t i = b; i < e; ++i) {
+                const PrimRef& r = refs_[i];
+                const int b0 = sb.bin(r.lo[a]);
+                const int b1 = std::max(b0, sb.bin(r.hi[a]));
+                ++enter[b0];
+                ++exit[b1];
+                if (b0 == b1) {
+                    bin_box[b0].extend(r);
+                    continue;
+                }
+                // Clipped exactly when it spans a few bins; a wider span costs a clip per bin,
+                // so there each bin gets the reference's box cut to the slab (larger, cheap).
+                const bool exact = b1 - b0 < 4;
+                for (int k = b0; k <= b1; ++k) {
+                    Box4 part = Box4::empty();
+                    if (exact) {
+                        part = clip(r, a, sb.plane[k], sb.plane[k + 1]);
+                    } else {
+                        part.extend(r.lo, r.hi);
+                        part.lo[a] = std::max(part.lo[a], sb.plane[k]);
+                        part.hi[a] = std::min(part.hi[a], sb.plane[k + 1]);
+                    }
+                    if (part.lo[0] <= part.hi[0])
+                        bin_box[k].extend(part);
+                }
+            }
+            float right_cost[kSpatialBins];
+            std::size_t right_count[kSpatialBins];
+            Box4 acc = Box4::empty();
+            std::size_t cnt = 0;
+            for (int k = nb - 1; k > 0; --k) {
+                acc.extend(bin_box[k]);
+                cnt += exit[k];
+                right_count[k] = cnt;
+                right_cost[k] = acc.half_area() * packets(cnt);
+            }
+            Box4 left = Box4::empty();
+            std::size_t lcount = 0;
+            for (int k = 0; k < nb - 1; ++k) {
+                left.extend(bin_box[k]);
+                lcount += enter[k];
+                if (lcount == 0 || right_count[k + 1] == 0)
+                    continue;
+                const float cost = left.half_area() * packets(lcount) + right_cost[k + 1];
+                if (cost < best.cost) {
+                    best.axis = a;
+                    best.bin = k;
+                    best.plane = sb.plane[k + 1];
+                    best.cost = cost;
+                    best.left = lcount;
+                    best.right = right_count[k + 1];
+                }
+            }
+        }
+        return best;
+    }
+
+    /// Splits [b, e) at the spatial split: left references to [b, le), right ones to [rb, re),
+    /// the remaining slack up to x shared in proportion. False (nothing moved) if a side would
+    /// be empty.
+    bool spatial_partition(std::size_t b, std::size_t e, std::size_t x, const Box4& node,
+                           const SpatialSplit& s, std::size_t& le, std::size_t& rb,
+                           std::size_t& re) {
+        const int a = s.axis;
+        const SpatialBins sb(node, a, e - b);
+        thread_local std::vector<PrimRef> left, right; // reused: no allocation per node
+        left.clear();
+        right.clear();
+        for (std::size_t i = b; i < e; ++i) {
+            const PrimRef& r = refs_[i];
+            const int b0 = sb.bin(r.lo[a]);
+            const int b1 = std::max(b0, sb.bin(r.hi[a]));
+            if (b1 <= s.bin) {
+                left.push_back(r);
+            } else if (b0 > s.bin) {
+                right.push_back(r);
+            } else { // straddles the plane: a reference to each part
+                const float inf = std::numeric_limits<float>::infinity();
+                const Box4 l = clip(r, a, -inf, s.plane), h = clip(r, a, s.plane, inf);
+                auto with_box = [&](const Box4& box) {
+                    PrimRef out = r;
+                    for (int k = 0; k < 3; ++k) {
+                        out.lo[k] = box.lo[k];
+                        out.hi[k] = box.hi[k];
+                    }
+                    return out;
+                };
+                const bool has_l = l.lo[0] <= l.hi[0], has_h = h.lo[0] <= h.hi[0];
+                if (has_l)
+                    left.push_back(with_box(l));
+                if (has_h)
+                    right.push_back(with_box(h));
+                if (!has_l && !has_h) // cannot happen for a real part; keep it whole
+                    (r.lo[a] + r.hi[a] <= 2 * s.plane ? left : right).push_back(r);
+            }
+        }
+        if (left.empty() || right.empty() || left.size() + right.size() > x - b)
+            return false;
+        const std::size_t slack =
+            (x - b - left.size() - right.size()) * left.size() / (left.size() + right.size());
+        std::copy(left.begin(), left.end(), refs_.data() + b);
+        le = b + left.size();
+        rb = le + slack;
+        std::copy(right.begin(), right.end(), refs_.data() + rb);
+        re = rb + right.size();
+        return true;
     }
 
     Split find_split(std::size_t b, std::size_t e, const Binner& binner) const {
@@ -403,18 +642,23 @@ private:
         if (!cfg_.progress)
             return;
         const std::size_t before = placed_.fetch_add(placed);
-        const std::size_t total = refs_.size();
+        const std::size_t total = total_; // spatial splits place some twice: clamp below
         // About a hundred calls per build, one thread at a time.
         const std::size_t step = std::max<std::size_t>(total / 100, 1);
         if ((before + placed) / step == before / step && before + placed != total)
             return;
         std::lock_guard lock(progress_mutex_);
-        if (!cfg_.progress(static_cast<float>(before + placed) / static_cast<float>(total)))
+        const float done =
+            std::min(1.0f, static_cast<float>(before + placed) / static_cast<float>(total));
+        if (!cfg_.progress(done))
             cancelled_ = true;
     }
 
     LargeVector<PrimRef>& refs_;
     const BvhBuildConfig& cfg_;
+    const TriangleMesh* mesh_; // spatial splits when set
+    float root_area_ = 0;
+    std::size_t total_ = 0; // references at the start, for progress
     const int bins_;
     const std::size_t max_leaf_;
     Bvh2Node* nodes_ = nullptr;
@@ -426,8 +670,9 @@ private:
 
 } // namespace
 
-Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config) {
-    return Builder(refs, config).run();
+Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config,
+                    const TriangleMesh* mesh) {
+    return Builder(refs, config, mesh).run();
 }
 
 } // namespace tritrace::detail

@@ -4,6 +4,7 @@
 
 #include <tritrace/accel/build_config.h>
 #include <tritrace/core/memory.h>
+#include <tritrace/geometry/mesh.h>
 #include <tritrace/math/aabb.h>
 
 #include <cstdint>
@@ -44,6 +45,12 @@ struct Bvh2 {
 /// Builds over `refs`, reordering them so every leaf owns a contiguous run. Deterministic: the
 /// tree depends only on the input, not on the thread count (node numbering may differ).
 /// Throws BuildCancelled when config.progress returns false.
-Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config);
+///
+/// With BuildQuality::High, `mesh` (the triangles the ids refer to) enables spatial splits
+/// (Stich, Friedrich, Dietrich 2009, "Spatial Splits in Bounding Volume Hierarchies"): a node may
+/// split a triangle at a plane, one reference to each side, each with the box of its clipped
+/// part. `refs` then grows by at most a quarter; runs between leaves may be left unused.
+Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config,
+                    const TriangleMesh* mesh = nullptr);
 
 } // namespace tritrace::detail

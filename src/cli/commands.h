@@ -24,10 +24,11 @@ inline constexpr int kExitInterrupted = 130;
 struct AccelArgs {
     std::string accel = "bvh";
     std::string kernel = "watertight";
-    unsigned threads = 0;             ///< 0 = all hardware threads
-    std::string bvh_cache;            ///< --bvh-cache FILE
-    std::size_t max_input_mb = 16384; ///< --max-input-mb: larger scene or ray files are refused
-    double mpi_timeout = 600;         ///< --mpi-timeout: seconds a rank may stay silent under MPI
+    unsigned threads = 0;               ///< 0 = all hardware threads
+    std::string bvh_cache;              ///< --bvh-cache FILE
+    std::string bvh_quality = "medium"; ///< --bvh-quality fast|medium|high
+    std::size_t max_input_mb = 16384;   ///< --max-input-mb: larger scene or ray files are refused
+    double mpi_timeout = 600;           ///< --mpi-timeout: seconds a rank may stay silent under MPI
 
     std::size_t max_input_bytes() const { return max_input_mb << 20; }
 };

@@ -69,6 +69,11 @@ void add_accel_options(CLI::App& app, AccelArgs& a) {
     app.add_option("--threads", a.threads, "Worker threads (0 = all hardware threads)")
         ->check(CLI::Range(0u, 4096u))
         ->capture_default_str();
+    app.add_option("--bvh-quality", a.bvh_quality,
+                   "BVH build: fast (8 bins), medium (16 bins) or high (64 bins and spatial "
+                   "splits: slower to build, faster on scenes of long or overlapping triangles)")
+        ->check(CLI::IsMember({"fast", "medium", "high"}))
+        ->capture_default_str();
     app.add_option("--bvh-cache", a.bvh_cache,
                    "Load the BVH from FILE if it was built for this scene, else build and save it "
                    "there")

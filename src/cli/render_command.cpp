@@ -2,6 +2,7 @@
 // `tritrace render`: load the scene, build, render with the chosen integrator, write atomically.
 #include "commands.h"
 #include "render_job.h"
+#include "scene_setup.h"
 
 #include <tritrace/core/file.h>
 #include <tritrace/core/parallel.h>
@@ -140,10 +141,7 @@ int prepare_render(const RenderArgs& args, PreparedRender& job, bool verbose) {
         }))
         return report(*e);
     job.load_ms = load_timer.elapsed_ms();
-    SceneOptions opt;
-    opt.accel = parse_accel_kind(a.accel.accel).value_or(AccelKind::Bvh);
-    opt.kernel = parse_kernel_kind(a.accel.kernel).value_or(KernelKind::Watertight);
-    opt.bvh_cache = a.accel.bvh_cache;
+    const SceneOptions opt = scene_options(a.accel);
     std::optional<Error> build_error;
     with_thread_limit(a.accel.threads, [&] {
         auto built = RenderScene::build(*desc, opt);

@@ -11,11 +11,17 @@
 
 namespace tritrace::cli {
 
-Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel) {
-    SceneOptions opt;
+SceneOptions scene_options(const AccelArgs& accel) {
+    SceneOptions opt; // the values were checked by the option parser
     opt.accel = parse_accel_kind(accel.accel).value_or(AccelKind::Bvh);
     opt.kernel = parse_kernel_kind(accel.kernel).value_or(KernelKind::Watertight);
     opt.bvh_cache = accel.bvh_cache;
+    opt.bvh_quality = parse_build_quality(accel.bvh_quality).value_or(BuildQuality::Medium);
+    return opt;
+}
+
+Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel) {
+    const SceneOptions opt = scene_options(accel);
     Timer timer;
     auto mesh = load_mesh(path, LoadLimits{accel.max_input_bytes()});
     if (!mesh)

@@ -17,6 +17,9 @@ struct LoadedScene {
     double load_ms = 0;
 };
 
+/// The SceneOptions that the accelerator options name.
+SceneOptions scene_options(const AccelArgs& accel);
+
 /// Loads the mesh (errors name file and line) and builds the accelerator.
 Expected<LoadedScene> load_scene(const std::string& path, const AccelArgs& accel);
 

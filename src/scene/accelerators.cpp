@@ -49,8 +49,8 @@ private:
 template <template <typename> class Kernel>
 class BvhKernelAccel final : public Accelerator {
 public:
-    explicit BvhKernelAccel(const TriangleMesh& mesh)
-        : bvh_(Bvh::build(mesh)) {
+    BvhKernelAccel(const TriangleMesh& mesh, const BvhBuildConfig& config)
+        : bvh_(Bvh::build(mesh, config)) {
         records_.reserve(mesh.triangle_count());
         for (std::size_t i = 0; i < mesh.triangle_count(); ++i) {
             const auto c = mesh.corners(i);
@@ -94,23 +94,25 @@ std::unique_ptr<Accelerator> make_accelerator(const TriangleMesh& mesh,
                                               const SceneOptions& options) {
     if (options.accel == AccelKind::BruteForce)
         return make_brute_force(mesh, options.kernel);
+    BvhBuildConfig config;
+    config.quality = options.bvh_quality;
     switch (options.kernel) {
     case KernelKind::Moller:
-        return std::make_unique<BvhKernelAccel<MollerKernel>>(mesh);
+        return std::make_unique<BvhKernelAccel<MollerKernel>>(mesh, config);
     case KernelKind::Seed:
-        return std::make_unique<BvhKernelAccel<SeedKernel>>(mesh);
+        return std::make_unique<BvhKernelAccel<SeedKernel>>(mesh, config);
     case KernelKind::Watertight:
         break;
     }
     if (options.bvh_cache.empty())
-        return std::make_unique<BvhAccel>(Bvh::build(mesh));
+        return std::make_unique<BvhAccel>(Bvh::build(mesh, config));
     auto cached = Bvh::load(options.bvh_cache, mesh);
     if (cached) {
         auto accel = std::make_unique<BvhAccel>(std::move(*cached));
         accel->cache_status = "loaded";
         return accel;
     }
-    auto accel = std::make_unique<BvhAccel>(Bvh::build(mesh));
+    auto accel = std::make_unique<BvhAccel>(Bvh::build(mesh, config));
     // A missing cache is the normal first run; anything else is worth reporting.
     const bool missing = cached.error().message.rfind("cannot open", 0) == 0;
     const auto saved = static_cast<const BvhAccel&>(*accel).bvh()->save(options.bvh_cache);

@@ -16,6 +16,7 @@
 
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <set>
 
 namespace tritrace {
@@ -514,6 +515,119 @@ TEST(Bvh, GroupedBatchesMatchSingleRaysAndTheOracle) {
             }
             EXPECT_GT(found, set.size() / 20);
         }
+    }
+}
+
+} // namespace
+} // namespace tritrace
+
+namespace tritrace {
+namespace {
+
+/// Long thin triangles across the cube, crossing each other: spatial splits pay off here.
+TriangleMesh long_slivers(std::uint64_t seed, std::size_t count) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    TriangleMesh m;
+    for (std::size_t i = 0; i < count; ++i) {
+        const Vec3 a{u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng)};
+        const Vec3 side{0.02f * u(rng), 0.02f * u(rng), 0.02f * u(rng)};
+        const auto base = static_cast<std::uint32_t>(m.vertices.size());
+        m.vertices.insert(m.vertices.end(), {a, b, a + side});
+        m.triangles.push_back({base, base + 1, base + 2});
+    }
+    return m;
+}
+
+TEST(Bvh, SpatialSplitsDuplicateReferencesAndStayExact) {
+    TriangleMesh mesh = long_slivers(5, 400);
+    const TriangleMesh sphere = test::make_icosphere(3);
+    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+    for (const Vec3& v : sphere.vertices)
+        mesh.vertices.push_back(v * 0.4f);
+    for (const auto& t : sphere.triangles)
+        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    BvhBuildConfig high;
+    high.quality = BuildQuality::High;
+    Bvh bvh = Bvh::build(mesh, high);
+    const Bvh medium = Bvh::build(mesh);
+    const BvhStats hs = bvh.stats(), ms = medium.stats();
+    EXPECT_GT(hs.triangles, mesh.triangle_count()) << "some triangles are split";
+    EXPECT_LE(hs.triangles, mesh.triangle_count() * 5 / 4) << "within the 25% budget";
+    EXPECT_EQ(ms.triangles, mesh.triangle_count());
+    EXPECT_LT(hs.sah_cost, 0.95 * ms.sah_cost);
+
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    std::vector<Ray> rays = test::make_random_rays(6, 4000);
+    for (std::size_t i = 0; i < 200; ++i) // from inside the sphere: through the split planes
+        rays[i].org = rays[i].org * 0.05f;
+    std::vector<Hit> batch(rays.size());
+    for (SimdPath p : supported_paths()) {
+        SCOPED_TRACE(std::string(to_string(p)));
+        bvh.set_simd_path(p);
+        bvh.intersect(rays, batch);
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            const Hit want = oracle.intersect(rays[i]);
+            expect_same_hit(bvh.intersect(rays[i]), want, i);
+            expect_same_hit(batch[i], want, i);
+            EXPECT_EQ(bvh.occluded(rays[i]), oracle.occluded(rays[i])) << "ray " << i;
+        }
+        // No leak through the vertices and edges of the closed sphere inside the slivers.
+        std::size_t leaks = 0;
+        test::for_each_vertex_and_edge_midpoint(sphere, [&](const Vec3& target) {
+            Ray r;
+            r.org = {0.01f, -0.004f, 0.002f};
+            r.dir = target * 0.4f - r.org;
+            r.t_max = 1.0f + 1e-3f; // to the sphere, not the slivers beyond
+            leaks += bvh.intersect(r).found() ? 0 : 1;
+        });
+        EXPECT_EQ(leaks, 0u);
+    }
+    // Refit keeps the split references exact (their boxes become the whole triangles').
+    for (Vec3& v : mesh.vertices)
+        v = v * 1.25f + Vec3{0.1f, 0.0f, -0.2f};
+    bvh.refit(mesh);
+    const BruteForce<WatertightKernel, float> moved(mesh);
+    for (std::size_t i = 0; i < rays.size(); i += 3)
+        expect_same_hit(bvh.intersect(rays[i]), moved.intersect(rays[i]), i);
+    // Save and load round trip.
+    const std::string path = TT_BINARY_DIR "/spatial_split_test.bvh";
+    ASSERT_TRUE(bvh.save(path));
+    auto loaded = Bvh::load(path, mesh);
+    ASSERT_TRUE(loaded);
+    for (std::size_t i = 0; i < rays.size(); i += 7)
+        expect_same_hit(loaded->intersect(rays[i]), moved.intersect(rays[i]), i);
+}
+
+TEST(Scene, AllHitsAndContainmentCountSplitTrianglesOnce) {
+    TriangleMesh mesh = long_slivers(8, 300);
+    const TriangleMesh sphere = test::make_icosphere(3);
+    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+    for (const Vec3& v : sphere.vertices)
+        mesh.vertices.push_back(v * 0.5f);
+    for (const auto& t : sphere.triangles)
+        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    SceneOptions high;
+    high.bvh_quality = BuildQuality::High;
+    SceneOptions brute;
+    brute.accel = AccelKind::BruteForce;
+    const Scene a(mesh, high), b(mesh, brute);
+    ASSERT_GT(a.bvh()->stats().triangles, mesh.triangle_count());
+    const auto rays = test::make_random_rays(9, 500);
+    std::size_t crossings = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        std::vector<Hit> x, y;
+        a.intersect_all(rays[i], x);
+        b.intersect_all(rays[i], y);
+        ASSERT_EQ(x.size(), y.size()) << "ray " << i;
+        for (std::size_t k = 0; k < x.size(); ++k)
+            EXPECT_EQ(x[k].prim, y[k].prim) << "ray " << i;
+        crossings += x.size();
+    }
+    EXPECT_GT(crossings, rays.size() / 2);
+    for (float r : {0.0f, 0.2f, 0.45f, 0.55f, 0.9f}) {
+        const Vec3 p{r * 0.6f, r * -0.5f, r * 0.62f};
+        EXPECT_EQ(a.contains(p), b.contains(p)) << r; // the slivers are open: compare only
     }
 }
 

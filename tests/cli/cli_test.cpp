@@ -81,6 +81,9 @@ TEST(Cli, HelpAndUsageErrors) {
     EXPECT_EQ(run("render x.obj -o y.png --eye 1,2").code, 2);
     EXPECT_EQ(run("render x.obj -o y.png --eye 1,2,nan").code, 2);
     EXPECT_EQ(run("trace a.obj b.rays -o c.hits --accel octree").code, 2);
+    const CliRun quality = run("trace a.obj b.rays -o c.hits --bvh-quality ultra");
+    EXPECT_EQ(quality.code, 2);
+    EXPECT_NE(quality.err.find("--bvh-quality"), std::string::npos) << quality.err;
     EXPECT_EQ(run("trace a.obj b.rays -o c.hits --bogus").code, 2);
     const CliRun same = run("render " + kSrc + "/examples/bunny.obj -o " + kOut +
                             "/x.png --eye 0,0,0 --target 0,0,0");
@@ -150,7 +153,7 @@ TEST(Cli, TraceMatchesTheOracleForBothQueries) {
     const std::vector<Ray> rays = mixed_rays(*mesh);
     ASSERT_TRUE(write_rays(kOut + "/mixed.rays", rays));
     const BruteForce<WatertightKernel, float> oracle(*mesh);
-    for (const char* accel : {"bvh", "brute"}) {
+    for (const char* accel : {"bvh", "brute", "bvh --bvh-quality high", "bvh --bvh-quality fast"}) {
         const CliRun r = run("trace " + scene + " " + kOut + "/mixed.rays -o " + kOut +
                              "/mixed.hits --repeat 3 --accel " + accel);
         ASSERT_EQ(r.code, 0) << r.err;

@@ -2,6 +2,7 @@
 // Scene: a mesh plus the accelerator built over it; what every tool traces against.
 #pragma once
 
+#include <tritrace/accel/build_config.h>
 #include <tritrace/geometry/hit.h>
 #include <tritrace/geometry/kernels.h>
 #include <tritrace/geometry/mesh.h>
@@ -39,7 +40,20 @@ struct SceneOptions {
     /// With the BVH: a file to load the built BVH from when it matches this mesh (Bvh::load
     /// checks version and mesh hash), or else to build and save it to (atomically). Empty: build.
     std::string bvh_cache;
+    /// How the BVH is built (BuildQuality: Fast, Medium, or High with spatial splits).
+    BuildQuality bvh_quality = BuildQuality::Medium;
 };
+
+/// "fast", "medium", "high" -> BuildQuality; nullopt otherwise.
+inline std::optional<BuildQuality> parse_build_quality(std::string_view s) {
+    if (s == "fast")
+        return BuildQuality::Fast;
+    if (s == "medium")
+        return BuildQuality::Medium;
+    if (s == "high")
+        return BuildQuality::High;
+    return std::nullopt;
+}
 
 namespace detail {
 /// What an accelerator provides to Scene. Implementations live in src/scene/.
