@@ -8,8 +8,10 @@
 
 namespace tritrace {
 
-/// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16, High 64.
-/// High only bins more finely: there are no spatial splits (SBVH) yet, see issue 3.
+/// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16, High 64
+/// and spatial splits (SBVH: triangles split at bin planes where children would overlap, up to
+/// 25% more references). High builds 10-20x slower than Medium and pays off on scenes of long or
+/// overlapping triangles (docs/benchmarks.md).
 enum class BuildQuality { Fast, Medium, High };
 
 struct BvhBuildConfig {
