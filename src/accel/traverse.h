@@ -32,6 +32,9 @@ void traverse_avx2(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcep
 void traverse_avx512(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
 /// The AVX2 single-ray walk for every ray (no packets), for the AVX-512 path's incoherent rays.
 void traverse_avx2_single(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
+/// Any-hit queries for rays[ids[0..n)] as octant streams (traverse_x86.h), on the AVX2 code.
+void traverse_avx2_any_streams(const BvhView&, const Ray* rays, Hit* hits, const std::uint32_t* ids,
+                               std::size_t n) noexcept;
 
 /// The scalar walk, also counting the nodes and packets it tests for each ray (counts[2*i] and
 /// counts[2*i+1]). The order of work is the same on every path, so the counts are too.

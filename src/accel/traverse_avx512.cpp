@@ -556,35 +556,33 @@ inline int coherence_key(const Ray& r) {
            (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
 }
 
-/// Sixteen rays as one group when they are coherent; otherwise trace_range_packets.
+/// What trace_group16 left to its caller: nothing, or the group's rays, which are either
+/// incoherent or coherent with a beam too wide for a packet walk.
+enum class GroupFallback { None, Incoherent, WideBeam };
+
+/// Sixteen rays as one group when they are coherent.
 template <class Ops>
-void trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
+GroupFallback trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     // Incoherent rays (diffuse bounces) mostly differ in octant already at the first, middle
     // or last ray: those groups skip the vector set-up.
     const int key = coherence_key(rays[0]);
-    if (key != coherence_key(rays[7]) || key != coherence_key(rays[15])) {
-        traverse_avx2_single(bvh, rays, hits, 16, q);
-        return;
-    }
+    if (key != coherence_key(rays[7]) || key != coherence_key(rays[15]))
+        return GroupFallback::Incoherent;
     Group16 G;
-    if (!make_group16(rays, G)) {
-        traverse_avx2(bvh, rays, hits, 16, q);
-        return;
-    }
+    if (!make_group16(rays, G))
+        return GroupFallback::Incoherent;
     Best16 best{_mm512_mask_blend_ps(static_cast<__mmask16>(G.valid), _mm512_setzero_ps(), G.tmax),
                 _mm512_setzero_ps(), _mm512_setzero_ps(),
                 _mm512_set1_epi32(static_cast<int>(kInvalidPrim))};
     Hull16 H;
-    if (make_hull16(G, bvh, H) && q == Query::Closest) {
+    if (make_hull16(G, bvh, H) && q == Query::Closest)
         trace_hull16(bvh, G, H, best);
-    } else if (!(H.beam <= kPacketBeam)) {
-        traverse_avx2_single(bvh, rays, hits, 16, q);
-        return;
-    } else if (q == Query::AnyHit) {
+    else if (!(H.beam <= kPacketBeam))
+        return GroupFallback::WideBeam;
+    else if (q == Query::AnyHit)
         trace_packet16<Ops, true>(bvh, rays, G, best);
-    } else {
+    else
         trace_packet16<Ops, false>(bvh, rays, G, best);
-    }
     alignas(64) float ts[16], us[16], vs[16];
     alignas(64) std::uint32_t ps[16];
     _mm512_store_ps(ts, best.t);
@@ -597,17 +595,47 @@ void trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
                               hit ? vs[l] : 0.0f};
         store_hit(&hits[l], tuv, hit ? ps[l] : kInvalidPrim);
     }
+    return GroupFallback::None;
 }
 
+/// Closest hits: groups, the others ray by ray (incoherent groups through the AVX2 file's
+/// 8-ray packets, which take coherent halves). Any-hit: groups, the others gathered, a
+/// thousand rays at a time, into octant streams (traverse_x86.h), which measured 1.1-1.3x the
+/// single-ray rate on the million-triangle scenes where packet walks lose.
 template <class Ops>
 void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                         Query q) {
-    std::size_t i = 0;
-    if (bvh.root != kEmptyRef)
-        for (; i + 16 <= count; i += 16)
-            trace_group16<Ops>(bvh, rays + i, hits + i, q);
-    if (i < count)
-        traverse_avx2(bvh, rays + i, hits + i, count - i, q);
+    if (bvh.root == kEmptyRef || count < 16) {
+        traverse_avx2(bvh, rays, hits, count, q);
+        return;
+    }
+    constexpr std::size_t kChunk = 1024;
+    std::uint32_t rest[kChunk];
+    for (std::size_t c = 0; c < count; c += kChunk) {
+        const std::size_t end = c + kChunk < count ? c + kChunk : count;
+        std::size_t n_rest = 0;
+        std::size_t i = c;
+        for (; i + 16 <= end; i += 16) {
+            const GroupFallback f = trace_group16<Ops>(bvh, rays + i, hits + i, q);
+            if (f == GroupFallback::None)
+                continue;
+            if (q == Query::AnyHit) {
+                for (std::uint32_t l = 0; l < 16; ++l)
+                    rest[n_rest++] = static_cast<std::uint32_t>(i - c) + l;
+            } else if (f == GroupFallback::WideBeam) {
+                traverse_avx2_single(bvh, rays + i, hits + i, 16, q);
+            } else {
+                traverse_avx2(bvh, rays + i, hits + i, 16, q);
+            }
+        }
+        for (; i < end; ++i) // the last few rays
+            if (q == Query::AnyHit)
+                rest[n_rest++] = static_cast<std::uint32_t>(i - c);
+            else
+                traverse_avx2_single(bvh, rays + i, hits + i, 1, q);
+        if (n_rest)
+            traverse_avx2_any_streams(bvh, rays + c, hits + c, rest, n_rest);
+    }
 }
 
 } // namespace

@@ -434,3 +434,129 @@ void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::si
         }
     trace_range<Ops>(bvh, rays + i, hits + i, count - i, q);
 }
+
+// ---- any-hit ray streams ----------------------------------------------------------------------
+// Occlusion rays of a batch, sorted by direction octant into streams of up to 32, walk the tree
+// together (Embree's stream tracing): a node is fetched once for every ray of the stream that
+// reaches it, and each of those rays tests its eight boxes with the single-ray box test; the
+// children go on with the rays that enter them, in child order. Leaves test each ray with the
+// single-ray packet test; a ray leaves the stream at its first hit. So a ray finds a hit
+// exactly when the single-ray path does (not always the same one); rays with t_min < 0 or
+// invalid ones take the single-ray path.
+
+constexpr int kStreamSize = 32;
+
+struct StreamEntry {
+    std::uint32_t ref;
+    std::uint32_t rays;
+};
+
+template <class Ops>
+void trace_stream_any(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
+                      int n) {
+    RayPre pre[kStreamSize];
+    std::uint32_t live = 0, done = 0;
+    for (int i = 0; i < n; ++i) {
+        float r[8];
+        __builtin_memcpy(r, &rays[ids[i]], sizeof r);
+        if (setup_ray(r, pre[i]))
+            live |= 1u << i;
+        const float miss[3] = {__builtin_inff(), 0, 0};
+        store_hit(&hits[ids[i]], miss, kInvalidPrim);
+    }
+    StreamEntry stack[kStackSize];
+    int sp = 0;
+    if (live)
+        stack[sp++] = {bvh.root, live};
+    while (sp > 0) {
+        std::uint32_t ref = stack[sp - 1].ref;
+        std::uint32_t m = stack[sp - 1].rays & ~done;
+        --sp;
+        if (!m)
+            continue;
+        // Descend without the stack while some child is entered.
+        while (!(ref & kLeafBit)) {
+            const Bvh8Node& node = bvh.nodes[ref];
+            std::uint32_t child_rays[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+            unsigned any = 0;
+            for (std::uint32_t mm = m; mm;) {
+                const int i = __builtin_ctz(mm);
+                mm &= mm - 1;
+                const RayPre& r = pre[i];
+                float dist[8];
+                unsigned hit = Ops::template node<false>(node, Ops::setup(r), r, r.t_max, dist);
+                any |= hit;
+                while (hit) {
+                    const int c = __builtin_ctz(hit);
+                    hit &= hit - 1;
+                    child_rays[c] |= 1u << i;
+                }
+            }
+            if (!any) {
+                ref = kEmptyRef;
+                break;
+            }
+            int c = __builtin_ctz(any);
+            any &= any - 1;
+            while (any) { // the others wait on the stack, in child order
+                const int d = 31 - __builtin_clz(any);
+                any &= ~(1u << d);
+                stack[sp++] = {node.child[d].bits, child_rays[d]};
+                prefetch_ref(bvh, node.child[d].bits);
+            }
+            ref = node.child[c].bits;
+            m = child_rays[c];
+        }
+        if (ref == kEmptyRef)
+            continue;
+        const std::uint32_t first = ref & ((1u << 27) - 1);
+        const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+        while (m) {
+            const int i = __builtin_ctz(m);
+            m &= m - 1;
+            const RayPre& r = pre[i];
+            const typename Ops::RayRegs g = Ops::setup(r);
+            for (std::uint32_t k = 0; k < count; ++k) {
+                const TriPacket4& pk = bvh.packets[first + k];
+                float t[4], u[4], v[4];
+                const unsigned hit = Ops::packet(pk, g, r, r.t_max, t, u, v);
+                if (hit) {
+                    const int l = __builtin_ctz(hit);
+                    const float tuv[3] = {t[l], u[l], v[l]};
+                    store_hit(&hits[ids[i]], tuv, pk.prim[l]);
+                    done |= 1u << i;
+                    break;
+                }
+            }
+        }
+        if (done == live)
+            break;
+    }
+}
+
+/// Any-hit queries for rays[ids[0..n)]: streams by octant for rays with t_min >= 0, the rest
+/// one by one.
+template <class Ops>
+void trace_any_streams(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
+                       std::size_t n) {
+    std::uint32_t bucket[8][kStreamSize];
+    int fill[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (std::size_t j = 0; j < n; ++j) {
+        const std::uint32_t i = ids[j];
+        const Ray& r = rays[i];
+        if (!(r.t_min >= 0)) {
+            trace_range<Ops>(bvh, rays + i, hits + i, 1, Query::AnyHit);
+            continue;
+        }
+        const int o = (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
+                      (__builtin_signbit(r.dir.z) ? 4 : 0);
+        bucket[o][fill[o]++] = i;
+        if (fill[o] == kStreamSize) {
+            trace_stream_any<Ops>(bvh, rays, hits, bucket[o], kStreamSize);
+            fill[o] = 0;
+        }
+    }
+    for (int o = 0; o < 8; ++o)
+        if (fill[o])
+            trace_stream_any<Ops>(bvh, rays, hits, bucket[o], fill[o]);
+}

@@ -20,8 +20,11 @@ void parallel_for(std::size_t count, std::size_t grain,
         body(0, count);
         return;
     }
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, grain),
-                      [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+    // simple_partitioner: split to the grain, never more coarsely when threads are few.
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, count, grain),
+        [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); },
+        tbb::simple_partitioner());
 }
 
 void with_thread_limit(unsigned threads, const std::function<void()>& fn) {

@@ -359,6 +359,19 @@ TEST(Scene, BatchResultsDoNotDependOnThreadCount) {
     scene.occluded(rays, occ);
     for (std::size_t i = 0; i < rays.size(); ++i)
         EXPECT_EQ(occ[i] != 0, one[i].found());
+    // Coherent shadow rays go through packets and streams whose make-up depends on where a
+    // chunk starts: the any-hit each ray returns must still not depend on the thread count.
+    const Camera cam(Camera::frame(scene.mesh().bounds(), 256, 256));
+    const auto shadow = make_secondary_rays(scene, make_primary_rays(cam), RaySetKind::Shadow);
+    std::vector<Hit> any1(shadow.size()), any2(shadow.size());
+    with_thread_limit(1, [&] { scene.intersect(shadow, any1, Query::AnyHit); });
+    with_thread_limit(2, [&] { scene.intersect(shadow, any2, Query::AnyHit); });
+    std::size_t found = 0;
+    for (std::size_t i = 0; i < shadow.size(); ++i) {
+        ASSERT_EQ(any1[i].prim, any2[i].prim) << "ray " << i;
+        found += any1[i].found();
+    }
+    EXPECT_GT(found, 0u);
     std::vector<Hit> wrong(3);
     EXPECT_THROW(scene.intersect(rays, wrong), std::invalid_argument);
 }
