@@ -227,8 +227,8 @@ void run_parallel(unsigned threads, F&& fn) {
 class PyScene {
 public:
     PyScene(const py::handle& vertices, const py::handle& faces, const std::string& accel,
-            const std::string& kernel) {
-        SceneOptions opt = parse_options(accel, kernel);
+            const std::string& kernel, const std::string& bvh_quality) {
+        SceneOptions opt = parse_options(accel, kernel, bvh_quality);
         Vec3Array v(vertices, "vertices");
         if (v.broadcast())
             value_error("vertices must have shape (N, 3)");
@@ -273,8 +273,14 @@ public:
 
     PyScene(TriangleMesh mesh, const SceneOptions& opt) { build(std::move(mesh), opt); }
 
-    static SceneOptions parse_options(const std::string& accel, const std::string& kernel) {
+    static SceneOptions parse_options(const std::string& accel, const std::string& kernel,
+                                      const std::string& bvh_quality) {
         SceneOptions opt;
+        const auto q = parse_build_quality(bvh_quality);
+        if (!q)
+            value_error("bvh_quality must be 'fast', 'medium' or 'high', not '" + bvh_quality +
+                        "'");
+        opt.bvh_quality = *q;
         const auto a = parse_accel_kind(accel);
         if (!a)
             value_error("accel must be 'bvh' or 'brute', not '" + accel + "'");
@@ -547,8 +553,9 @@ private:
     std::vector<Vec3d> vertices_d_; ///< the vertices as given, when given in float64
 };
 
-PyScene load(const std::string& path, const std::string& accel, const std::string& kernel) {
-    const SceneOptions opt = PyScene::parse_options(accel, kernel);
+PyScene load(const std::string& path, const std::string& accel, const std::string& kernel,
+             const std::string& bvh_quality) {
+    const SceneOptions opt = PyScene::parse_options(accel, kernel, bvh_quality);
     Expected<TriangleMesh> mesh = [&] {
         py::gil_scoped_release release;
         return load_mesh(path);
@@ -653,8 +660,9 @@ py::object render_file(const std::string& path, const std::map<std::string, std:
 PYBIND11_MODULE(_tritrace, m) {
     m.doc() = "tritrace: watertight ray-triangle queries on a BVH (native part)";
     py::class_<PyScene>(m, "_Scene")
-        .def(py::init<py::handle, py::handle, std::string, std::string>(), py::arg("vertices"),
-             py::arg("faces"), py::arg("accel") = "bvh", py::arg("kernel") = "watertight")
+        .def(py::init<py::handle, py::handle, std::string, std::string, std::string>(),
+             py::arg("vertices"), py::arg("faces"), py::arg("accel") = "bvh",
+             py::arg("kernel") = "watertight", py::arg("bvh_quality") = "medium")
         .def_property_readonly("vertices", &PyScene::vertices)
         .def_property_readonly("faces", &PyScene::faces)
         .def_property_readonly("triangle_count",
@@ -683,7 +691,7 @@ PYBIND11_MODULE(_tritrace, m) {
         .def("contains", &PyScene::contains)
         .def("_time_batch", &PyScene::time_batch);
     m.def("_load", &load, py::arg("path"), py::arg("accel") = "bvh",
-          py::arg("kernel") = "watertight");
+          py::arg("kernel") = "watertight", py::arg("bvh_quality") = "medium");
     m.def("hardware_threads", &hardware_threads);
     m.def("_render", &render_file, py::arg("path"), py::arg("settings"), py::arg("with_aovs"));
 }

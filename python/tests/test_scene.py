@@ -106,6 +106,12 @@ def test_bvh_matches_brute_force_bit_for_bit_and_the_double_oracle():
     brute = tritrace.Scene(v, f, accel="brute").intersect(o, d)
     for name in ("t", "u", "v", "prim"):
         np.testing.assert_array_equal(getattr(bvh, name), getattr(brute, name))
+    for quality in ("fast", "high"):  # spatial splits change the tree, never the answer
+        other = tritrace.Scene(v, f, bvh_quality=quality).intersect(o, d)
+        for name in ("t", "u", "v", "prim"):
+            np.testing.assert_array_equal(getattr(other, name), getattr(brute, name))
+    with pytest.raises(ValueError, match="bvh_quality must be"):
+        tritrace.Scene(v, f, bvh_quality="best")
     assert bvh.t.dtype == np.float32 and bvh.prim.dtype == np.int32
     t_ref, prim_ref = moller_oracle(v, f, o[:300], d[:300])
     agree = prim_ref == bvh.prim[:300]

@@ -98,6 +98,8 @@ class Scene:
     ``accel``: ``"bvh"`` (default) or ``"brute"`` (every triangle for every ray: the oracle).
     ``kernel``: ``"watertight"`` (default; never leaks through shared edges), ``"moller"`` or
     ``"seed"``.
+    ``bvh_quality``: ``"medium"`` (default), ``"fast"``, or ``"high"`` (spatial splits: slower to
+    build, faster on scenes of long or overlapping triangles); the answers are the same.
 
     Queries take ``origins`` and ``directions`` as (K, 3) arrays (either may be a single (3,)
     point or direction for all rays; directions need not be unit length), and ``t_min`` /
@@ -107,9 +109,9 @@ class Scene:
     """
 
     def __init__(self, vertices, faces, *, accel: str = "bvh", kernel: str = "watertight",
-                 _native=None):
+                 bvh_quality: str = "medium", _native=None):
         self._s = _native if _native is not None else _tritrace._Scene(vertices, faces, accel,
-                                                                       kernel)
+                                                                       kernel, bvh_quality)
 
     # -- the mesh ---------------------------------------------------------------------------
     @property
@@ -206,12 +208,13 @@ def _threads(threads: int) -> int:
     return int(threads)
 
 
-def load(path, *, accel: str = "bvh", kernel: str = "watertight") -> Scene:
+def load(path, *, accel: str = "bvh", kernel: str = "watertight",
+         bvh_quality: str = "medium") -> Scene:
     """Loads an OBJ or PLY mesh (as the command line does) and builds its Scene.
 
     Raises FileNotFoundError when the file cannot be opened and ValueError, naming the file and
     line, when it is malformed."""
-    return Scene(None, None, _native=_tritrace._load(str(path), accel, kernel))
+    return Scene(None, None, _native=_tritrace._load(str(path), accel, kernel, bvh_quality))
 
 
 def render(scene_file, *, width: int = 512, height: int = 512, spp: Optional[int] = None,
