@@ -39,10 +39,10 @@ struct Ops : X86PacketOps {
 //    wide): a frustum walk, where each node is tested once, against the interval hull of the
 //    group's origins and inverse directions, widened four times as much as the single-ray test
 //    widens its own; so it visits every node that any of its rays would visit alone;
-//  * beams up to kPacketBeam limits wide: a packet walk, where each child box is tested against
-//    every ray by the single-ray box test and the rays that reach it go on together; a lone
-//    live ray finishes as a single-ray walk from where it is;
-//  * wider beams: single-ray walks (packets measured slower there).
+//  * wider beams (for any-hit queries up to kPacketBeam limits): a packet walk, where each child
+//    box is tested against every ray by the single-ray box test and the rays that reach it go
+//    on together; a lone live ray finishes as a single-ray walk from where it is;
+//  * wider any-hit beams: octant streams (trace_range_groups), as packets measured slower.
 // Leaves test each triangle against the group's live rays with exactly the single-ray watertight
 // arithmetic. A ray's closest hit is therefore the single-ray one bit for bit (the minimum over
 // a superset of the same genuine hits; ties go to the lower id); any-hit queries find a hit
@@ -51,7 +51,7 @@ struct Ops : X86PacketOps {
 constexpr float kHullSlackDown = 1.0f - 1.0f / (1 << 18);
 constexpr float kHullSlackUp = 1.0f + 1.0f / (1 << 18);
 constexpr int kSingleBelow = 2;     // a packet walk continues a lone live ray as a single-ray walk
-constexpr float kPacketBeam = 4.0f; // beams wider than this many beam_limits go ray by ray
+constexpr float kPacketBeam = 4.0f; // any-hit beams wider than this many limits go to streams
 
 struct Group16 {
     __m512 ox, oy, oz, tmin, tmax;    // per lane
@@ -556,29 +556,21 @@ inline int coherence_key(const Ray& r) {
            (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
 }
 
-/// What trace_group16 left to its caller: nothing, or the group's rays, which are either
-/// incoherent or coherent with a beam too wide for a packet walk.
-enum class GroupFallback { None, Incoherent, WideBeam };
-
-/// Sixteen rays as one group when they are coherent.
+/// Sixteen rays as one group when they are coherent (and, for any-hit queries, their beam is
+/// narrow enough); false, with nothing traced, otherwise.
 template <class Ops>
-GroupFallback trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
-    // Incoherent rays (diffuse bounces) mostly differ in octant already at the first, middle
-    // or last ray: those groups skip the vector set-up.
-    const int key = coherence_key(rays[0]);
-    if (key != coherence_key(rays[7]) || key != coherence_key(rays[15]))
-        return GroupFallback::Incoherent;
+bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     Group16 G;
     if (!make_group16(rays, G))
-        return GroupFallback::Incoherent;
+        return false;
     Best16 best{_mm512_mask_blend_ps(static_cast<__mmask16>(G.valid), _mm512_setzero_ps(), G.tmax),
                 _mm512_setzero_ps(), _mm512_setzero_ps(),
                 _mm512_set1_epi32(static_cast<int>(kInvalidPrim))};
     Hull16 H;
     if (make_hull16(G, bvh, H) && q == Query::Closest)
         trace_hull16(bvh, G, H, best);
-    else if (!(H.beam <= kPacketBeam))
-        return GroupFallback::WideBeam;
+    else if (q == Query::AnyHit && !(H.beam <= kPacketBeam))
+        return false;
     else if (q == Query::AnyHit)
         trace_packet16<Ops, true>(bvh, rays, G, best);
     else
@@ -595,13 +587,13 @@ GroupFallback trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Quer
                               hit ? vs[l] : 0.0f};
         store_hit(&hits[l], tuv, hit ? ps[l] : kInvalidPrim);
     }
-    return GroupFallback::None;
+    return true;
 }
 
-/// Closest hits: groups, the others ray by ray (incoherent groups through the AVX2 file's
-/// 8-ray packets, which take coherent halves). Any-hit: groups, the others gathered, a
-/// thousand rays at a time, into octant streams (traverse_x86.h), which measured 1.1-1.3x the
-/// single-ray rate on the million-triangle scenes where packet walks lose.
+/// Closest hits: groups, the incoherent ones through the AVX2 file's 8-ray packets (which take
+/// coherent halves) and single rays. Any-hit: groups, the others gathered, a thousand rays at
+/// a time, into octant streams (traverse_x86.h), which measured 1.1-1.3x the single-ray rate on
+/// the million-triangle scenes where packet walks lose.
 template <class Ops>
 void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                         Query q) {
@@ -616,13 +608,17 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
         std::size_t n_rest = 0;
         std::size_t i = c;
         for (; i + 16 <= end; i += 16) {
-            const GroupFallback f = trace_group16<Ops>(bvh, rays + i, hits + i, q);
-            if (f == GroupFallback::None)
+            // Incoherent rays (diffuse bounces) mostly differ in octant already at the first,
+            // middle or last ray: those skip the vector set-up and the 8-ray packet checks.
+            const int key = coherence_key(rays[i]);
+            const bool mixed =
+                key != coherence_key(rays[i + 7]) || key != coherence_key(rays[i + 15]);
+            if (!mixed && trace_group16<Ops>(bvh, rays + i, hits + i, q))
                 continue;
             if (q == Query::AnyHit) {
                 for (std::uint32_t l = 0; l < 16; ++l)
                     rest[n_rest++] = static_cast<std::uint32_t>(i - c) + l;
-            } else if (f == GroupFallback::WideBeam) {
+            } else if (mixed) {
                 traverse_avx2_single(bvh, rays + i, hits + i, 16, q);
             } else {
                 traverse_avx2(bvh, rays + i, hits + i, 16, q);
