@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -39,16 +40,22 @@ double median(std::vector<double> v) {
     return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
-template <typename F>
-double time_median_ms(int repeat, F&& f) {
-    std::vector<double> t;
-    f(); // warm-up
-    for (int i = 0; i < repeat; ++i) {
-        Timer timer;
+/// Median milliseconds of each variant over `repeat` rounds, each round running every variant
+/// once in turn (after one warm-up round).
+std::vector<double> time_interleaved_ms(int repeat, const std::vector<std::function<void()>>& fs) {
+    std::vector<std::vector<double>> t(fs.size());
+    for (const auto& f : fs)
         f();
-        t.push_back(timer.elapsed_ms());
-    }
-    return median(t);
+    for (int r = 0; r < repeat; ++r)
+        for (std::size_t i = 0; i < fs.size(); ++i) {
+            Timer timer;
+            fs[i]();
+            t[i].push_back(timer.elapsed_ms());
+        }
+    std::vector<double> out;
+    for (auto& v : t)
+        out.push_back(median(v));
+    return out;
 }
 
 std::atomic<std::size_t> g_embree_bytes{0};
@@ -341,29 +348,31 @@ int main(int argc, char** argv) {
                 };
                 nlohmann::json tj;
                 with_thread_limit(th, [&] {
-                    tj["tritrace_single"] =
-                        mrays(time_median_ms(opt.repeat, [&] { tt_single(*bvh, rays, hits, q); }));
-                    tj["tritrace_batch"] =
-                        mrays(time_median_ms(opt.repeat, [&] { tt_batch(*bvh, rays, hits, q); }));
-                    if (opt.tritrace_only) {
-                        tj["embree_single"] = tj["embree_best"] = 0.0;
-                        tj["embree_best_mode"] = "skipped";
-                    } else if (set.occlusion) {
-                        tj["embree_single"] = mrays(time_median_ms(
-                            opt.repeat, [&] { embree_occluded1(em->scene, rays, et); }));
-                        tj["embree_best"] = mrays(time_median_ms(
-                            opt.repeat, [&] { embree_occluded1m(em->scene, rays, et); }));
-                        tj["embree_best_mode"] = "rtcOccluded1M";
-                    } else {
-                        tj["embree_single"] = mrays(time_median_ms(
-                            opt.repeat, [&] { embree_intersect1(em->scene, rays, et); }));
-                        const bool coherent = std::string(set.name) == "primary";
-                        tj["embree_best"] = mrays(time_median_ms(opt.repeat, [&] {
-                            embree_intersect16(em->scene, rays, et, coherent);
-                        }));
-                        tj["embree_best_mode"] =
-                            coherent ? "rtcIntersect16 coherent" : "rtcIntersect16";
+                    // The four variants take turns, one run each per round, so that a drift in
+                    // machine speed (this VM's can reach 40% over minutes) hits all alike.
+                    const bool coherent = std::string(set.name) == "primary";
+                    std::vector<std::function<void()>> variants{
+                        [&] { tt_single(*bvh, rays, hits, q); },
+                        [&] { tt_batch(*bvh, rays, hits, q); }};
+                    if (!opt.tritrace_only) {
+                        if (set.occlusion) {
+                            variants.push_back([&] { embree_occluded1(em->scene, rays, et); });
+                            variants.push_back([&] { embree_occluded1m(em->scene, rays, et); });
+                        } else {
+                            variants.push_back([&] { embree_intersect1(em->scene, rays, et); });
+                            variants.push_back(
+                                [&] { embree_intersect16(em->scene, rays, et, coherent); });
+                        }
                     }
+                    const std::vector<double> ms = time_interleaved_ms(opt.repeat, variants);
+                    tj["tritrace_single"] = mrays(ms[0]);
+                    tj["tritrace_batch"] = mrays(ms[1]);
+                    tj["embree_single"] = ms.size() > 2 ? mrays(ms[2]) : 0.0;
+                    tj["embree_best"] = ms.size() > 3 ? mrays(ms[3]) : 0.0;
+                    tj["embree_best_mode"] = opt.tritrace_only ? "skipped"
+                                             : set.occlusion   ? "rtcOccluded1M"
+                                             : coherent        ? "rtcIntersect16 coherent"
+                                                               : "rtcIntersect16";
                 });
                 fmt::print(stderr,
                            "  {:8s} {}T: tritrace {:7.2f} single {:7.2f} batch | embree {:7.2f} "
