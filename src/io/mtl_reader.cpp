@@ -210,8 +210,10 @@ Expected<std::vector<std::uint32_t>> parse_mtl(std::string_view text, const std:
                 cur->m.roughness = std::clamp(v[0], 0.0f, 1.0f), cur->pr = true;
             else if (kw == "Pm")
                 cur->m.metallic = std::clamp(v[0], 0.0f, 1.0f);
-            else
+            else if (v[0] >= 0 && v[0] <= 10 && v[0] == std::floor(v[0]))
                 cur->illum = int(v[0]);
+            else // converting a huge value to int would be undefined
+                return fail("illum must be an integer from 0 to 10");
         } else if (kw == "map_Kd" || kw == "map_Ke" || kw == "norm" || kw == "map_Bump" ||
                    kw == "bump") {
             std::string file = texture_file_name(rest());

@@ -339,3 +339,27 @@ TEST(Exr, RoundTripsFloatPixels) {
 
 } // namespace
 } // namespace tritrace
+
+namespace tritrace {
+namespace {
+
+TEST(Mtl, FuzzFoundIllumOverflowIsAnError) {
+    // tests/data/fuzz/mtl_illum_overflow.bin: fuzz_scene input (first byte: the parser) whose
+    // MTL holds "illum 5333...3" (a 30-digit number), once converted to int (undefined).
+    auto bytes = read_file(std::string(TT_SOURCE_DIR) + "/tests/data/fuzz/mtl_illum_overflow.bin");
+    ASSERT_TRUE(bytes);
+    const std::string_view text(bytes->data() + 1, bytes->size() - 1);
+    SceneDesc scene;
+    auto ids = parse_mtl(text, "fuzz.mtl", scene);
+    ASSERT_FALSE(ids);
+    EXPECT_EQ(ids.error().line, 19u);
+    EXPECT_NE(ids.error().message.find("illum must be an integer from 0 to 10"), std::string::npos)
+        << ids.error().to_string();
+    SceneDesc ok;
+    EXPECT_TRUE(parse_mtl("newmtl a\nillum 7\n", "ok.mtl", ok));
+    SceneDesc bad;
+    EXPECT_FALSE(parse_mtl("newmtl a\nillum 2.5\n", "bad.mtl", bad));
+}
+
+} // namespace
+} // namespace tritrace
