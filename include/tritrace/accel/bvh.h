@@ -35,7 +35,8 @@ struct BvhStats {
     std::size_t nodes = 0;     ///< 8-wide inner nodes
     std::size_t leaves = 0;    ///< leaf references
     std::size_t packets = 0;   ///< 4-triangle packets
-    std::size_t triangles = 0; ///< triangles stored (degenerate ones are left out)
+    std::size_t triangles = 0; ///< triangle references stored: degenerate triangles are left
+                               ///< out, High's spatial splits store some twice
     std::size_t max_depth = 0; ///< in wide nodes, the root counts 1
     double sah_cost = 0; ///< expected node + packet tests for a random ray hitting the root box
     std::size_t memory_bytes = 0; ///< nodes + packets
