@@ -117,14 +117,18 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
     return out;
 }
 
+detail::BvhView Bvh::traversal_view() const noexcept {
+    return {nodes_.data(),
+            packets_.data(),
+            root_.bits,
+            hints_.beam_limit,
+            {hints_.center[0], hints_.center[1], hints_.center[2]},
+            hints_.radius};
+}
+
 Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
     Hit hit;
-    const detail::BvhView view{nodes_.data(),
-                               packets_.data(),
-                               root_.bits,
-                               hints_.beam_limit,
-                               {hints_.center[0], hints_.center[1], hints_.center[2]},
-                               hints_.radius};
+    const detail::BvhView view = traversal_view();
     traverse_fn(path_)(view, &ray, &hit, 1, q);
     return hit;
 }
@@ -132,12 +136,7 @@ Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
 Hit Bvh::intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const noexcept {
     Hit hit;
     std::uint32_t c[2];
-    const detail::BvhView view{nodes_.data(),
-                               packets_.data(),
-                               root_.bits,
-                               hints_.beam_limit,
-                               {hints_.center[0], hints_.center[1], hints_.center[2]},
-                               hints_.radius};
+    const detail::BvhView view = traversal_view();
     detail::traverse_scalar_counted(view, &ray, &hit, c, 1, q);
     counts.nodes = c[0];
     counts.packets = c[1];
@@ -147,12 +146,7 @@ Hit Bvh::intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const no
 void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const {
     if (rays.size() != hits.size())
         throw std::invalid_argument("Bvh::intersect: rays and hits differ in size");
-    const detail::BvhView view{nodes_.data(),
-                               packets_.data(),
-                               root_.bits,
-                               hints_.beam_limit,
-                               {hints_.center[0], hints_.center[1], hints_.center[2]},
-                               hints_.radius};
+    const detail::BvhView view = traversal_view();
     traverse_fn(path_)(view, rays.data(), hits.data(), rays.size(), q);
 }
 

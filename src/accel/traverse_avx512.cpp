@@ -169,7 +169,6 @@ inline bool make_group16(const Ray* rays, Group16& G) {
 struct Hull16 {
     __m256 o_lo[3], o_hi[3], i_lo[3], i_hi[3]; // per axis: the range of origins and 1/dir
     float tmin;
-    float beam; // the beam's width in units of BvhView::beam_limit
 };
 
 /// The smallest and largest of the lanes in `m` (+inf and -inf when none). (Not GCC 12's
@@ -186,28 +185,18 @@ inline float lane_min(__m512 v, unsigned m) {
     return _mm_cvtss_f32(b);
 }
 inline float lane_max(__m512 v, unsigned m) {
-    const __m512 x =
-        _mm512_mask_blend_ps(static_cast<__mmask16>(m), _mm512_set1_ps(-__builtin_inff()), v);
-    const __m256 a =
-        _mm256_max_ps(_mm512_castps512_ps256(x),
-                      _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(x), 1)));
-    __m128 b = _mm_max_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps(a, 1));
-    b = _mm_max_ps(b, _mm_movehl_ps(b, b));
-    b = _mm_max_ss(b, _mm_shuffle_ps(b, b, 1));
-    return _mm_cvtss_f32(b);
+    return -lane_min(_mm512_sub_ps(_mm512_setzero_ps(), v), m); // negation is exact
 }
 
-/// The hull of the valid lanes, when the group's beam is at most `limit` wide where it leaves
-/// the scene (origin spread plus the spread of unit directions times the distance travelled);
-/// false when it is wider.
-inline bool make_hull16(const Group16& G, const BvhView& bvh, Hull16& H) {
+/// The width of the group's beam where it leaves the scene (origin spread plus the spread of
+/// unit directions times the distance travelled), in units of BvhView::beam_limit.
+inline float group_beam(const Group16& G, const BvhView& bvh) {
     const unsigned m = G.valid;
-    const __m512 inv[3] = {G.ix, G.iy, G.iz};
     const __m512 org[3] = {G.ox, G.oy, G.oz};
     const __m512 dx = G.dx, dy = G.dy, dz = G.dz;
     const __m512 len2 = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
                                       _mm512_mul_ps(dz, dz));
-    const __m512 rlen = _mm512_rsqrt14_ps(len2);
+    const __m512 rlen = _mm512_rsqrt14_ps(len2); // approximate: only a heuristic
     const __m512 unit[3] = {_mm512_mul_ps(dx, rlen), _mm512_mul_ps(dy, rlen),
                             _mm512_mul_ps(dz, rlen)};
     float width = 0, spread = 0;
@@ -221,9 +210,15 @@ inline bool make_hull16(const Group16& G, const BvhView& bvh, Hull16& H) {
     const __m512 reach =
         _mm512_min_ps(_mm512_mul_ps(G.tmax, _mm512_mul_ps(len2, rlen)),
                       _mm512_add_ps(_mm512_sqrt_ps(c2), _mm512_set1_ps(bvh.radius)));
-    H.beam = (width + spread * lane_max(reach, m)) / bvh.beam_limit;
-    if (!(H.beam <= 1.0f))
-        return false;
+    return (width + spread * lane_max(reach, m)) / bvh.beam_limit;
+}
+
+/// The interval hull of the valid lanes, for the frustum walk.
+inline Hull16 make_hull16(const Group16& G) {
+    const unsigned m = G.valid;
+    const __m512 inv[3] = {G.ix, G.iy, G.iz};
+    const __m512 org[3] = {G.ox, G.oy, G.oz};
+    Hull16 H;
     for (int k = 0; k < 3; ++k) {
         H.o_lo[k] = _mm256_set1_ps(lane_min(org[k], m));
         H.o_hi[k] = _mm256_set1_ps(lane_max(org[k], m));
@@ -231,7 +226,7 @@ inline bool make_hull16(const Group16& G, const BvhView& bvh, Hull16& H) {
         H.i_hi[k] = _mm256_set1_ps(lane_max(inv[k], m));
     }
     H.tmin = lane_min(G.tmin, m);
-    return true;
+    return H;
 }
 
 /// Bit i set when child i's box can hold a hit of some ray of the hull in [tmin, t_max];
@@ -409,21 +404,8 @@ void trace_hull16(const BvhView& bvh, const Group16& G, const Hull16& H, Best16&
                     ref = node.child[first].bits;
                     continue;
                 }
-                // Push far to near (insertion sort by decreasing distance); go to the nearest.
-                const int base = sp;
-                stack[sp++] = {node.child[first].bits, dist[first]};
-                while (m) {
-                    const int i = __builtin_ctz(m);
-                    m &= m - 1;
-                    StackEntry e{node.child[i].bits, dist[i]};
-                    int j = sp++;
-                    while (j > base && stack[j - 1].dist < e.dist) {
-                        stack[j] = stack[j - 1];
-                        --j;
-                    }
-                    stack[j] = e;
-                }
-                ref = stack[--sp].ref;
+                push_far_to_near(stack, sp, node, dist, first, m);
+                ref = stack[--sp].ref; // the nearest
                 continue;
             }
         }
@@ -566,10 +548,10 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     Best16 best{_mm512_mask_blend_ps(static_cast<__mmask16>(G.valid), _mm512_setzero_ps(), G.tmax),
                 _mm512_setzero_ps(), _mm512_setzero_ps(),
                 _mm512_set1_epi32(static_cast<int>(kInvalidPrim))};
-    Hull16 H;
-    if (make_hull16(G, bvh, H) && q == Query::Closest)
-        trace_hull16(bvh, G, H, best);
-    else if (q == Query::AnyHit && !(H.beam <= kPacketBeam))
+    const float beam = group_beam(G, bvh);
+    if (q == Query::Closest && beam <= 1.0f)
+        trace_hull16(bvh, G, make_hull16(G), best);
+    else if (q == Query::AnyHit && !(beam <= kPacketBeam))
         return false;
     else if (q == Query::AnyHit)
         trace_packet16<Ops, true>(bvh, rays, G, best);
@@ -624,11 +606,11 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
                 traverse_avx2(bvh, rays + i, hits + i, 16, q);
             }
         }
-        for (; i < end; ++i) // the last few rays
-            if (q == Query::AnyHit)
+        if (q == Query::Closest && i < end) // the last few rays
+            traverse_avx2_single(bvh, rays + i, hits + i, end - i, q);
+        else
+            for (; i < end; ++i)
                 rest[n_rest++] = static_cast<std::uint32_t>(i - c);
-            else
-                traverse_avx2_single(bvh, rays + i, hits + i, 1, q);
         if (n_rest)
             traverse_avx2_any_streams(bvh, rays + c, hits + c, rest, n_rest);
     }

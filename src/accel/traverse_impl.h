@@ -133,6 +133,26 @@ inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
     __builtin_prefetch(p + 128);
 }
 
+/// Pushes the children `first` and those in `rest` (bit i: child i) far to near, so the nearest
+/// is popped first: an insertion sort of at most 8 entries, in place on the stack, by decreasing
+/// distance.
+inline void push_far_to_near(StackEntry* stack, int& sp, const Bvh8Node& node, const float* dist,
+                             int first, unsigned rest) {
+    const int base = sp;
+    stack[sp++] = {node.child[first].bits, dist[first]};
+    while (rest) {
+        const int i = __builtin_ctz(rest);
+        rest &= rest - 1;
+        const StackEntry e{node.child[i].bits, dist[i]};
+        int j = sp++;
+        while (j > base && stack[j - 1].dist < e.dist) {
+            stack[j] = stack[j - 1];
+            --j;
+        }
+        stack[j] = e;
+    }
+}
+
 /// One ray's walk through the tree, advanced one node or leaf per step(). (Interleaving two or
 /// four walks on one thread was measured: no faster for incoherent rays, 15% slower for primary
 /// rays, as the out-of-order core already overlaps one walk's misses.)
@@ -255,21 +275,7 @@ struct Walker {
                 return true;
             }
             m |= 1u << second;
-            // Push the children far to near, so the nearest is popped first. Insertion sort of
-            // at most 8 entries, in place on the stack, by decreasing distance.
-            const int base = sp;
-            stack[sp++] = {node.child[first].bits, dist[first]};
-            while (m) {
-                const int i = __builtin_ctz(m);
-                m &= m - 1;
-                StackEntry e{node.child[i].bits, dist[i]};
-                int j = sp++;
-                while (j > base && stack[j - 1].dist < e.dist) {
-                    stack[j] = stack[j - 1];
-                    --j;
-                }
-                stack[j] = e;
-            }
+            push_far_to_near(stack, sp, node, dist, first, m);
         }
         ref = stack[--sp].ref;
         for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped

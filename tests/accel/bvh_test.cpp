@@ -386,11 +386,7 @@ TEST(Bvh, BatchPacketsMatchSingleRaysOnCoherentRays) {
     // Camera and shadow rays are coherent, so the batch API traces most of them as 8-ray
     // packets; closest hits must equal the single-ray ones bit for bit, any-hit must agree.
     TriangleMesh mesh = test::make_icosphere(4);
-    const TriangleMesh soup = test::make_random_triangles(3, 500);
-    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-    mesh.vertices.insert(mesh.vertices.end(), soup.vertices.begin(), soup.vertices.end());
-    for (const auto& t : soup.triangles)
-        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    test::append_mesh(mesh, test::make_random_triangles(3, 500));
     const Scene scene(mesh);
     Bvh bvh = Bvh::build(mesh);
     const Camera cam(Camera::frame(mesh.bounds(), 96, 64));
@@ -460,11 +456,7 @@ TEST(Bvh, GroupedBatchesMatchSingleRaysAndTheOracle) {
     // walks for wide ones (coarse camera, shadow rays). Mixed into the groups: invalid rays,
     // t_min < 0, finite segments, a zero direction. Every path must give the single-ray hits.
     TriangleMesh mesh = test::make_icosphere(4);
-    const TriangleMesh soup = test::make_random_triangles(7, 400);
-    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-    mesh.vertices.insert(mesh.vertices.end(), soup.vertices.begin(), soup.vertices.end());
-    for (const auto& t : soup.triangles)
-        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    test::append_mesh(mesh, test::make_random_triangles(7, 400));
     const Scene scene(mesh);
     Bvh bvh = Bvh::build(mesh);
     Bvh reference = Bvh::build(mesh);
@@ -555,11 +547,7 @@ TriangleMesh long_slivers(std::uint64_t seed, std::size_t count) {
 TEST(Bvh, SpatialSplitsDuplicateReferencesAndStayExact) {
     TriangleMesh mesh = long_slivers(5, 400);
     const TriangleMesh sphere = test::make_icosphere(3);
-    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-    for (const Vec3& v : sphere.vertices)
-        mesh.vertices.push_back(v * 0.4f);
-    for (const auto& t : sphere.triangles)
-        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    test::append_mesh(mesh, sphere, 0.4f);
     BvhBuildConfig high;
     high.quality = BuildQuality::High;
     Bvh bvh = Bvh::build(mesh, high);
@@ -615,11 +603,7 @@ TEST(Bvh, SpatialSplitsDuplicateReferencesAndStayExact) {
 TEST(Scene, AllHitsAndContainmentCountSplitTrianglesOnce) {
     TriangleMesh mesh = long_slivers(8, 300);
     const TriangleMesh sphere = test::make_icosphere(3);
-    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-    for (const Vec3& v : sphere.vertices)
-        mesh.vertices.push_back(v * 0.5f);
-    for (const auto& t : sphere.triangles)
-        mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    test::append_mesh(mesh, sphere, 0.5f);
     SceneOptions high;
     high.bvh_quality = BuildQuality::High;
     SceneOptions brute;

@@ -67,6 +67,14 @@ TriangleMesh make_random_triangles(std::uint64_t seed, std::size_t count) {
     return m;
 }
 
+void append_mesh(TriangleMesh& dst, const TriangleMesh& src, float scale) {
+    const auto base = static_cast<std::uint32_t>(dst.vertices.size());
+    for (const Vec3& v : src.vertices)
+        dst.vertices.push_back(v * scale);
+    for (const auto& t : src.triangles)
+        dst.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+}
+
 std::vector<Ray> make_random_rays(std::uint64_t seed, std::size_t count) {
     std::mt19937_64 rng(seed);
     std::vector<Ray> rays(count);

@@ -18,6 +18,8 @@ TriangleMesh make_icosphere(int level);
 
 /// `count` random triangles with corners in [-1, 1]^3 (some long and thin).
 TriangleMesh make_random_triangles(std::uint64_t seed, std::size_t count);
+/// Appends `src`'s triangles to `dst`, its vertices scaled by `scale`.
+void append_mesh(TriangleMesh& dst, const TriangleMesh& src, float scale = 1.0f);
 
 /// Rays from points in [-2, 2]^3 towards random points in [-1, 1]^3, t in [0, inf).
 std::vector<Ray> make_random_rays(std::uint64_t seed, std::size_t count);

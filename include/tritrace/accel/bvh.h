@@ -18,6 +18,10 @@
 
 namespace tritrace {
 
+namespace detail {
+struct BvhView; // src/accel/traverse.h
+}
+
 /// Which traversal code runs. Every path gives bit-identical hits (see docs/architecture.md).
 enum class SimdPath { Scalar, Avx2, Avx512 };
 
@@ -112,6 +116,8 @@ private:
         float beam_limit = 0, center[3] = {0, 0, 0}, radius = 0;
     };
     void update_traversal_hints() noexcept;
+    /// The arrays and hints the per-ISA traversal code reads.
+    detail::BvhView traversal_view() const noexcept;
 
     LargeVector<Bvh8Node> nodes_;
     LargeVector<TriPacket4> packets_;
