@@ -32,6 +32,7 @@ struct Options {
     int width = 1024;
     std::string json_out;
     BvhBuildConfig build;
+    bool build_only = false; // time the builds only (more rounds), no ray sets
     bool tritrace_only = false;
 };
 
@@ -246,6 +247,8 @@ int main(int argc, char** argv) {
             opt.width = std::stoi(next());
         else if (a == "--json")
             opt.json_out = next();
+        else if (a == "--build-only")
+            opt.build_only = true;
         else if (a == "--tritrace-only")
             opt.tritrace_only = true;
         else if (a == "--leaf")
@@ -268,7 +271,8 @@ int main(int argc, char** argv) {
         } else if (a == "-h" || a == "--help") {
             fmt::print(
                 "usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
-                "                      [--tritrace-only] [--leaf N] [--traversal-cost C] "
+                "                      [--build-only] [--tritrace-only] [--leaf N] "
+                "[--traversal-cost C] "
                 "[--quality "
                 "fast|medium|high] SCENE...\n");
             return 0;
@@ -292,15 +296,23 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "== {} ({} triangles)\n", name, mesh->triangle_count());
         nlohmann::json rec{{"scene", name}, {"triangles", mesh->triangle_count()}};
 
-        // Builds, with the largest thread count; best of 3 to tame noise.
+        // Builds, with the largest thread count, taking turns; the median of 3 (7 with
+        // --build-only) to tame noise.
         std::vector<double> tt_build, em_build;
         std::unique_ptr<Bvh> bvh;
         std::unique_ptr<EmbreeScene> em;
-        for (int k = 0; k < 3; ++k) {
+        for (int k = 0; k < (opt.build_only ? 7 : 3); ++k) {
             with_thread_limit(max_threads, [&] {
                 Timer timer;
                 bvh = std::make_unique<Bvh>(Bvh::build(*mesh, opt.build));
                 tt_build.push_back(timer.elapsed_ms());
+                if (opt.build_only) {
+                    const BvhBuildTimes t = bvh->build_times();
+                    fmt::print(
+                        stderr,
+                        "  tritrace {:.1f} ms (prepare {:.1f}, SAH {:.1f}, collapse {:.1f})\n",
+                        tt_build.back(), t.prepare_ms, t.sah_ms, t.collapse_ms);
+                }
             });
             em.reset();
             em = std::make_unique<EmbreeScene>(*mesh, max_threads);
@@ -311,6 +323,16 @@ int main(int argc, char** argv) {
             {"tritrace", double(bvh->memory_bytes()) / double(mesh->triangle_count())},
             {"embree", double(em->bytes) / double(mesh->triangle_count())}};
         rec["simd_path"] = std::string(to_string(bvh->simd_path()));
+        if (opt.build_only) {
+            fmt::print("{}: build ms tritrace {:.1f} embree {:.1f} (ratio {:.2f}); bytes/tri "
+                       "tritrace {:.1f} embree {:.1f}\n",
+                       name, median(tt_build), median(em_build),
+                       median(tt_build) / median(em_build),
+                       rec["bytes_per_triangle"]["tritrace"].get<double>(),
+                       rec["bytes_per_triangle"]["embree"].get<double>());
+            all.push_back(rec);
+            continue;
+        }
 
         // Ray sets from the same camera and light.
         const Scene scene(*mesh);

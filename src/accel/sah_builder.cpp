@@ -4,6 +4,8 @@
 // parallel on large subtrees and binning in parallel on very large nodes.
 #include "sah_builder.h"
 
+#include <tritrace/accel/bvh.h>
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
@@ -12,6 +14,9 @@
 #include <limits>
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+#if defined(TT_HAVE_X86_SIMD)
+#include <immintrin.h>
 #endif
 #include <atomic>
 #include <mutex>
@@ -23,6 +28,13 @@ namespace {
 constexpr int kMaxBins = 64;
 constexpr std::size_t kParallelRecursion = 4096;  // smaller subtrees are built by one task
 constexpr std::size_t kParallelBinning = 1 << 16; // larger nodes are binned by several tasks
+// Medium and fast builds choose the splits of large nodes from every kSampleStride-th
+// reference: with thousands of references a sample chooses the same planes as the whole
+// (measured: SAH cost within 0.1%) and binning, the builder's costliest loop, does a
+// kSampleStride-th of the work there. The children's boxes are still exact (the partition
+// computes them).
+constexpr std::size_t kSampleStride = 4;
+constexpr std::size_t kSampleMinRefs = 1 << 14;
 // Below this depth the SAH decides; deeper (adversarial inputs) the range is simply halved,
 // which bounds the depth by kSahDepth + log2(n) and so the traversal stack.
 constexpr int kSahDepth = 64;
@@ -78,21 +90,33 @@ struct alignas(16) Box4 {
     }
 };
 
+/// Object bins per axis. A bin's box is kept as (-lo, hi), 8 floats, so one max (a 256-bit one
+/// with AVX2) extends it; lanes 3 and 7 are unused.
 struct Bins {
-    Box4 box[3][kMaxBins];
+    alignas(32) float box[3][kMaxBins][8];
     std::uint32_t count[3][kMaxBins];
 
     explicit Bins(int bins) {
         for (int a = 0; a < 3; ++a)
             for (int i = 0; i < bins; ++i) {
-                box[a][i] = Box4::empty();
+                for (float& v : box[a][i])
+                    v = -Box4::kInf;
                 count[a][i] = 0;
             }
+    }
+    Box4 bin_box(int a, int i) const {
+        Box4 out;
+        for (int k = 0; k < 4; ++k) {
+            out.lo[k] = -box[a][i][k];
+            out.hi[k] = box[a][i][4 + k];
+        }
+        return out;
     }
     void merge(const Bins& o, int bins) {
         for (int a = 0; a < 3; ++a)
             for (int i = 0; i < bins; ++i) {
-                box[a][i].extend(o.box[a][i]);
+                for (int k = 0; k < 8; ++k)
+                    box[a][i][k] = std::max(box[a][i][k], o.box[a][i][k]);
                 count[a][i] += o.count[a][i];
             }
     }
@@ -151,6 +175,99 @@ struct Binner {
     }
 };
 
+/// Bins refs[i0], refs[i0 + stride], ... below i1, alternately into `even` and `odd` (which
+/// may be the same set). Two sets help because neighbouring references mostly fall into the
+/// same bins, and one set chains every update through the previous one's store.
+/// Portable and SSE2 code; bin_refs_avx2 below does the same with one 256-bit max per bin.
+void bin_refs_base(const PrimRef* refs, std::size_t i0, std::size_t i1, std::size_t stride,
+                   const Binner& binner, Bins& even, Bins& odd) {
+    auto add = [&](const PrimRef& r, Bins& bins) {
+        int k[4];
+        binner.bins3(r, k);
+#if defined(__SSE2__)
+        const __m128 sign = _mm_castsi128_ps(_mm_set_epi32(0, INT32_MIN, INT32_MIN, INT32_MIN));
+        const __m128 lanes3 = _mm_castsi128_ps(_mm_set_epi32(0, -1, -1, -1));
+        const __m128 nlo = _mm_xor_ps(_mm_and_ps(_mm_loadu_ps(r.lo), lanes3), sign);
+        const __m128 hi = _mm_and_ps(_mm_loadu_ps(r.hi), lanes3);
+        for (int a = 0; a < 3; ++a) {
+            float* box = bins.box[a][k[a]];
+            _mm_store_ps(box, _mm_max_ps(_mm_load_ps(box), nlo));
+            _mm_store_ps(box + 4, _mm_max_ps(_mm_load_ps(box + 4), hi));
+            ++bins.count[a][k[a]];
+        }
+#else
+        for (int a = 0; a < 3; ++a) {
+            float* box = bins.box[a][k[a]];
+            for (int c = 0; c < 3; ++c) {
+                box[c] = std::max(box[c], -r.lo[c]);
+                box[4 + c] = std::max(box[4 + c], r.hi[c]);
+            }
+            ++bins.count[a][k[a]];
+        }
+#endif
+    };
+    std::size_t i = i0;
+    for (; i + stride < i1; i += 2 * stride) {
+        add(refs[i], even);
+        add(refs[i + stride], odd);
+    }
+    if (i < i1)
+        add(refs[i], even);
+}
+
+#if defined(TT_HAVE_X86_SIMD)
+__attribute__((target("avx2"))) inline void add_avx2(const PrimRef& r, const Binner& binner,
+                                                     Bins& bins) {
+    int k[4];
+    binner.bins3(r, k);
+    // (lo, id, hi, pad) -> (-lo, 0, hi, 0): one max extends a bin's (-lo, hi).
+    const __m256 sign =
+        _mm256_castsi256_ps(_mm256_set_epi32(0, 0, 0, 0, 0, INT32_MIN, INT32_MIN, INT32_MIN));
+    const __m256 lanes = _mm256_castsi256_ps(_mm256_set_epi32(0, -1, -1, -1, 0, -1, -1, -1));
+    const __m256 p = _mm256_xor_ps(_mm256_and_ps(_mm256_loadu_ps(r.lo), lanes), sign);
+    for (int a = 0; a < 3; ++a) {
+        float* box = bins.box[a][k[a]];
+        _mm256_store_ps(box, _mm256_max_ps(_mm256_load_ps(box), p));
+        ++bins.count[a][k[a]];
+    }
+}
+
+__attribute__((target("avx2"))) void bin_refs_avx2(const PrimRef* refs, std::size_t i0,
+                                                   std::size_t i1, std::size_t stride,
+                                                   const Binner& binner, Bins& even, Bins& odd) {
+    std::size_t i = i0;
+    for (; i + stride < i1; i += 2 * stride) {
+        add_avx2(refs[i], binner, even);
+        add_avx2(refs[i + stride], binner, odd);
+    }
+    if (i < i1)
+        add_avx2(refs[i], binner, even);
+}
+#endif
+
+/// True when the builder may use its AVX2 code: the bins are the same either way (max is
+/// exact), so this changes the speed, never the tree.
+bool use_avx2(const BvhBuildConfig& cfg) {
+#if defined(TT_HAVE_X86_SIMD)
+    return cfg.simd && default_simd_path() != SimdPath::Scalar &&
+           simd_path_supported(SimdPath::Avx2);
+#else
+    (void)cfg;
+    return false;
+#endif
+}
+
+void bin_refs(bool avx2, const PrimRef* refs, std::size_t i0, std::size_t i1, std::size_t stride,
+              const Binner& binner, Bins& even, Bins& odd) {
+#if defined(TT_HAVE_X86_SIMD)
+    if (avx2)
+        return bin_refs_avx2(refs, i0, i1, stride, binner, even, odd);
+#else
+    (void)avx2;
+#endif
+    bin_refs_base(refs, i0, i1, stride, binner, even, odd);
+}
+
 class Builder {
 public:
     Builder(LargeVector<PrimRef>& refs, const BvhBuildConfig& cfg, const TriangleMesh* mesh)
@@ -160,7 +277,8 @@ public:
         , bins_(cfg.quality == BuildQuality::Fast   ? 8
                 : cfg.quality == BuildQuality::High ? 64
                                                     : 16)
-        , max_leaf_(std::clamp<std::size_t>(cfg.max_leaf_size, 1, 16)) {}
+        , max_leaf_(std::clamp<std::size_t>(cfg.max_leaf_size, 1, 16))
+        , avx2_(use_avx2(cfg)) {}
 
     Bvh2 run() {
         Bvh2 out;
@@ -248,7 +366,8 @@ private:
         const int bins =
             static_cast<int>(std::clamp<std::size_t>(n / 2, 4, static_cast<std::size_t>(bins_)));
         const Binner binner(cbox, bins);
-        const Split split = depth < kSahDepth ? find_split(b, e, binner) : Split{};
+        const std::size_t stride = !mesh_ && n >= kSampleMinRefs ? kSampleStride : 1;
+        const Split split = depth < kSahDepth ? find_split(b, e, binner, stride) : Split{};
         SpatialSplit spatial;
         if (mesh_ && depth < kSahDepth && x > e && n >= kSpatialMinRefs) {
             Box4 overlap = split.left; // SBVH's criterion
@@ -276,13 +395,16 @@ private:
             bounds(lb, le, lbox, lcbox);
             bounds(rb, re, rbox, rcbox);
         } else {
-            std::size_t mid = split.axis < 0 ? b : partition(b, e, split, binner, lcbox, rcbox);
+            std::size_t mid = b;
+            if (split.axis >= 0)
+                mid = stride > 1 ? partition<true>(b, e, split, binner, lcbox, rcbox, &lbox, &rbox)
+                                 : partition<false>(b, e, split, binner, lcbox, rcbox);
             if (mid == b || mid == e) {
                 // All centroids in one place (coincident triangles) or past the depth cap: halve.
                 mid = b + n / 2;
                 bounds(b, mid, lbox, lcbox);
                 bounds(mid, e, rbox, rcbox);
-            } else {
+            } else if (stride == 1) { // the bins saw every reference: their boxes are exact
                 lbox = split.left;
                 rbox = split.right;
             }
@@ -505,43 +627,18 @@ private:
         return true;
     }
 
-    Split find_split(std::size_t b, std::size_t e, const Binner& binner) const {
+    /// The best object split of refs [b, e), binning refs b, b + stride, b + 2 stride, ...
+    /// (with stride > 1 the split's costs and boxes describe the sample only).
+    Split find_split(std::size_t b, std::size_t e, const Binner& binner, std::size_t stride) const {
         const int nb = binner.count();
-        auto fill = [&](std::size_t i0, std::size_t i1, Bins& bins) {
-            for (std::size_t i = i0; i < i1; ++i) {
-                const PrimRef& r = refs_[i];
-                int k[4];
-                binner.bins3(r, k);
-                for (int a = 0; a < 3; ++a) {
-                    bins.box[a][k[a]].extend(r);
-                    ++bins.count[a][k[a]];
-                }
-            }
-        };
-        // Two bin sets for alternate primitives, merged at the end: neighbouring primitives
-        // mostly fall into the same bins, and one set would chain every update through the
-        // previous one's store.
+        // A second bin set for the odd references of large ranges (see bin_refs).
         auto fill2 = [&](std::size_t i0, std::size_t i1, Bins& bins) {
-            if (i1 - i0 < 128) {
-                fill(i0, i1, bins);
+            if (i1 - i0 < 128 * stride) {
+                bin_refs(avx2_, refs_.data(), i0, i1, stride, binner, bins, bins);
                 return;
             }
             Bins odd(nb);
-            std::size_t i = i0;
-            for (; i + 1 < i1; i += 2) {
-                const PrimRef& r0 = refs_[i];
-                const PrimRef& r1 = refs_[i + 1];
-                int k0[4], k1[4];
-                binner.bins3(r0, k0);
-                binner.bins3(r1, k1);
-                for (int a = 0; a < 3; ++a) {
-                    bins.box[a][k0[a]].extend(r0);
-                    ++bins.count[a][k0[a]];
-                    odd.box[a][k1[a]].extend(r1);
-                    ++odd.count[a][k1[a]];
-                }
-            }
-            fill(i, i1, bins);
+            bin_refs(avx2_, refs_.data(), i0, i1, stride, binner, bins, odd);
             bins.merge(odd, nb);
         };
         Bins bins(nb);
@@ -549,7 +646,10 @@ private:
             bins = tbb::parallel_reduce(
                 tbb::blocked_range<std::size_t>(b, e, kParallelBinning / 4), Bins(nb),
                 [&](const tbb::blocked_range<std::size_t>& r, Bins acc) {
-                    fill2(r.begin(), r.end(), acc);
+                    // Start on the sample's grid: b, b + stride, ...
+                    const std::size_t first =
+                        r.begin() + (stride - (r.begin() - b) % stride) % stride;
+                    fill2(first, r.end(), acc);
                     return acc;
                 },
                 [&](Bins x, const Bins& y) {
@@ -567,14 +667,14 @@ private:
             Box4 acc = Box4::empty();
             std::uint32_t cnt = 0;
             for (int i = nb - 1; i > 0; --i) {
-                acc.extend(bins.box[a][i]);
+                acc.extend(bins.bin_box(a, i));
                 cnt += bins.count[a][i];
                 right_cost[i] = cnt ? acc.half_area() * packets(cnt) : -1.0f;
             }
             Box4 left = Box4::empty();
             std::uint32_t lcount = 0;
             for (int i = 0; i < nb - 1; ++i) {
-                left.extend(bins.box[a][i]);
+                left.extend(bins.bin_box(a, i));
                 lcount += bins.count[a][i];
                 if (lcount == 0 || right_cost[i + 1] < 0)
                     continue;
@@ -588,13 +688,15 @@ private:
         }
         if (best.axis >= 0) // the two sides' exact bounds, from the bins
             for (int i = 0; i < nb; ++i)
-                (i <= best.bin ? best.left : best.right).extend(bins.box[best.axis][i]);
+                (i <= best.bin ? best.left : best.right).extend(bins.bin_box(best.axis, i));
         return best;
     }
 
-    /// Hoare-style partition by bin, gathering each side's centroid bounds on the way.
+    /// Hoare-style partition by bin, gathering each side's centroid bounds on the way (and,
+    /// with kBoxes, each side's bounds too: for splits chosen from a sample).
+    template <bool kBoxes>
     std::size_t partition(std::size_t b, std::size_t e, const Split& s, const Binner& binner,
-                          Box4& lcbox, Box4& rcbox) {
+                          Box4& lcbox, Box4& rcbox, Box4* lbox = nullptr, Box4* rbox = nullptr) {
         const int axis = s.axis;
         const float k1 = static_cast<float>(s.bin + 1);
         PrimRef* refs = refs_.data();
@@ -602,20 +704,24 @@ private:
 #if defined(__SSE2__)
         __m128 llo = _mm_load_ps(lcbox.lo), lhi = _mm_load_ps(lcbox.hi);
         __m128 rlo = _mm_load_ps(rcbox.lo), rhi = _mm_load_ps(rcbox.hi);
-        auto centroid = [](const PrimRef& r) {
-            return _mm_add_ps(_mm_loadu_ps(r.lo), _mm_loadu_ps(r.hi));
+        const Box4 none = Box4::empty();
+        __m128 lblo = _mm_load_ps(none.lo), lbhi = _mm_load_ps(none.hi);
+        __m128 rblo = lblo, rbhi = lbhi;
+        // One reference into a side's centroid bounds (and bounds).
+        auto take = [](const PrimRef& r, __m128& clo, __m128& chi, __m128& blo, __m128& bhi) {
+            const __m128 l = _mm_loadu_ps(r.lo), h = _mm_loadu_ps(r.hi), c = _mm_add_ps(l, h);
+            clo = _mm_min_ps(clo, c);
+            chi = _mm_max_ps(chi, c);
+            if constexpr (kBoxes) {
+                blo = _mm_min_ps(blo, l);
+                bhi = _mm_max_ps(bhi, h);
+            }
         };
         for (;;) {
-            while (i < j && binner.left_of(refs[i], axis, k1)) {
-                const __m128 c = centroid(refs[i++]);
-                llo = _mm_min_ps(llo, c);
-                lhi = _mm_max_ps(lhi, c);
-            }
-            while (i < j && !binner.left_of(refs[j - 1], axis, k1)) {
-                const __m128 c = centroid(refs[--j]);
-                rlo = _mm_min_ps(rlo, c);
-                rhi = _mm_max_ps(rhi, c);
-            }
+            while (i < j && binner.left_of(refs[i], axis, k1))
+                take(refs[i++], llo, lhi, lblo, lbhi);
+            while (i < j && !binner.left_of(refs[j - 1], axis, k1))
+                take(refs[--j], rlo, rhi, rblo, rbhi);
             if (i >= j)
                 break;
             std::swap(refs[i], refs[j - 1]);
@@ -624,12 +730,32 @@ private:
         _mm_store_ps(lcbox.hi, lhi);
         _mm_store_ps(rcbox.lo, rlo);
         _mm_store_ps(rcbox.hi, rhi);
+        if constexpr (kBoxes) {
+            _mm_store_ps(lbox->lo, lblo);
+            _mm_store_ps(lbox->hi, lbhi);
+            _mm_store_ps(rbox->lo, rblo);
+            _mm_store_ps(rbox->hi, rbhi);
+        } else {
+            (void)lbox;
+            (void)rbox;
+        }
 #else
+        if constexpr (kBoxes)
+            *lbox = *rbox = Box4::empty();
+        else
+            (void)lbox, (void)rbox;
         for (;;) {
-            while (i < j && binner.left_of(refs[i], axis, k1))
+            while (i < j && binner.left_of(refs[i], axis, k1)) {
+                if constexpr (kBoxes)
+                    lbox->extend(refs[i]);
                 lcbox.extend_centroid(refs[i++]);
-            while (i < j && !binner.left_of(refs[j - 1], axis, k1))
-                rcbox.extend_centroid(refs[--j]);
+            }
+            while (i < j && !binner.left_of(refs[j - 1], axis, k1)) {
+                --j;
+                if constexpr (kBoxes)
+                    rbox->extend(refs[j]);
+                rcbox.extend_centroid(refs[j]);
+            }
             if (i >= j)
                 break;
             std::swap(refs[i], refs[j - 1]);
@@ -661,6 +787,7 @@ private:
     std::size_t total_ = 0; // references at the start, for progress
     const int bins_;
     const std::size_t max_leaf_;
+    const bool avx2_;
     Bvh2Node* nodes_ = nullptr;
     std::atomic<std::uint32_t> next_node_{0};
     std::atomic<std::size_t> placed_{0};

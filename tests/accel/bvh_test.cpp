@@ -16,6 +16,7 @@
 
 #include <filesystem>
 #include <limits>
+#include <optional>
 #include <random>
 #include <set>
 
@@ -196,6 +197,65 @@ TEST(Bvh, InvariantsHold) {
             EXPECT_EQ(seen.count(i), is_degenerate(c[0], c[1], c[2]) ? 0u : 1u) << "triangle " << i;
         }
         EXPECT_EQ(bvh.stats().triangles, seen.size());
+    }
+}
+
+// Large enough (over 2^16 triangles) for the parallel binning and the sampled binning of
+// large nodes: the tree must not depend on the thread count or on the binning code (AVX2 or
+// portable), every leaf box must hold its triangles, and the hits must be the oracle's.
+TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
+    TriangleMesh mesh = test::make_random_triangles(7, 40000);
+    test::append_mesh(mesh, test::make_icosphere(6), 0.5f); // 81920 small, even triangles
+    auto build = [&](unsigned threads, bool simd) {
+        BvhBuildConfig cfg;
+        cfg.simd = simd;
+        std::optional<Bvh> out;
+        with_thread_limit(threads, [&] { out.emplace(Bvh::build(mesh, cfg)); });
+        return std::move(*out);
+    };
+    const Bvh a = build(2, true), b = build(1, true), c = build(2, false);
+    for (const Bvh* other : {&b, &c}) {
+        ASSERT_EQ(a.root().bits, other->root().bits);
+        ASSERT_EQ(a.nodes().size(), other->nodes().size());
+        ASSERT_EQ(a.packets().size(), other->packets().size());
+        for (std::size_t i = 0; i < a.nodes().size(); ++i)
+            for (int k = 0; k < 8; ++k) {
+                ASSERT_EQ(a.nodes()[i].child[k].bits, other->nodes()[i].child[k].bits);
+                for (int axis = 0; axis < 3; ++axis) {
+                    ASSERT_EQ(a.nodes()[i].lo(axis, k), other->nodes()[i].lo(axis, k));
+                    ASSERT_EQ(a.nodes()[i].hi(axis, k), other->nodes()[i].hi(axis, k));
+                }
+            }
+        for (std::size_t i = 0; i < a.packets().size(); ++i)
+            for (int lane = 0; lane < 4; ++lane)
+                ASSERT_EQ(a.packets()[i].prim[lane], other->packets()[i].prim[lane]);
+    }
+    // Every leaf's box (in its parent) holds the corners of its triangles.
+    std::size_t placed = 0;
+    for (const Bvh8Node& n : a.nodes())
+        for (int k = 0; k < 8; ++k) {
+            if (n.child[k].empty() || !n.child[k].is_leaf())
+                continue;
+            for (std::uint32_t p = 0; p < n.child[k].packet_count(); ++p) {
+                const TriPacket4& pk = a.packets()[n.child[k].first_packet() + p];
+                for (int lane = 0; lane < 4; ++lane) {
+                    if (pk.prim[lane] == kInvalidPrim)
+                        continue;
+                    ++placed;
+                    for (const Vec3& v : mesh.corners(pk.prim[lane]))
+                        for (int axis = 0; axis < 3; ++axis) {
+                            ASSERT_GE(v[axis], n.lo(axis, k));
+                            ASSERT_LE(v[axis], n.hi(axis, k));
+                        }
+                }
+            }
+        }
+    EXPECT_EQ(placed, a.stats().triangles);
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    for (const Ray& r : test::make_random_rays(8, 300)) {
+        const Hit want = oracle.intersect(r), got = a.intersect(r);
+        ASSERT_EQ(want.prim, got.prim);
+        ASSERT_EQ(want.t, got.t);
     }
 }
 

@@ -21,6 +21,9 @@ struct BvhBuildConfig {
     std::size_t max_leaf_size = 8;
     /// SAH cost of visiting a node, relative to one triangle test.
     float traversal_cost = 1.0f;
+    /// Use the CPU's SIMD extensions (AVX2) where the builder has code for them. The tree is the
+    /// same either way; false (or TT_SIMD=scalar in the environment) runs the portable code.
+    bool simd = true;
     /// Called from the building thread with the fraction of primitives placed so far (0..1).
     /// Returning false cancels the build, which then throws BuildCancelled.
     std::function<bool(float)> progress;
