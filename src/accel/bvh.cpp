@@ -102,9 +102,9 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
                refs.end());
 
     const double prep_ms = timer.elapsed_ms();
-    const detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config, &mesh);
+    detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config, &mesh);
     const double sah_ms = timer.elapsed_ms();
-    detail::WideBvh wide = detail::collapse_to_bvh8(bvh2, refs, mesh);
+    detail::WideBvh wide = detail::collapse_to_bvh8(std::move(bvh2), std::move(refs), mesh);
     const double collapse_ms = timer.elapsed_ms();
     Bvh out;
     out.nodes_ = std::move(wide.nodes);

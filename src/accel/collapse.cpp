@@ -32,7 +32,7 @@ namespace {
 
 class Collapser {
 public:
-    Collapser(const Bvh2& b, const LargeVector<PrimRef>& refs, const TriangleMesh& mesh)
+    Collapser(Bvh2& b, LargeVector<PrimRef>& refs, const TriangleMesh& mesh)
         : b_(b)
         , refs_(refs)
         , mesh_(mesh) {}
@@ -43,21 +43,41 @@ public:
         if (b_.node_count == 0)
             return out;
         // Exact sizes up front: one packet per 4 triangles of each leaf.
-        std::size_t packets = 0, inner = 0;
+        std::size_t packets = 0, inner = 0, leaves = 0;
         for (std::size_t i = 0; i < b_.node_count; ++i) {
-            if (b_.nodes[i].is_leaf())
+            if (b_.nodes[i].is_leaf()) {
                 packets += (b_.nodes[i].count + 3) / 4;
-            else
+                ++leaves;
+            } else {
                 ++inner;
+            }
         }
+        // Fresh pages are a large part of the build time (in a VM, up to 5 ms per 2 MiB page
+        // on first touch), so each array goes back to the allocator as soon as it is no longer
+        // needed and the next allocations may reuse its pages: first the triangle ids of the
+        // references (all the packets need of them), then the references are freed, then the
+        // 8-wide nodes are made, then the binary tree is freed and the packets are filled.
+        LargeVector<std::uint32_t> ids(refs_.size());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, b_.node_count, 4096),
+                          [&](const auto& r) {
+                              for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                                  const Bvh2Node& n = b_.nodes[i];
+                                  for (std::uint32_t k = 0; k < n.count; ++k) // leaves only
+                                      ids[n.first + k] = refs_[n.first + k].id;
+                              }
+                          });
+        LargeVector<PrimRef>().swap(refs_); // (clear() would keep the memory)
+        // Reserved, in huge pages: a growing std::vector faults in 4 KiB pages one by one.
+        leaves_.reserve(leaves);
         out.nodes.reserve(inner / 3 + 1);
-        out.packets.resize(packets);
         out.root = b_.nodes[0].is_leaf() ? make_leaf(b_.nodes[0]) : make_inner(0);
+        LargeVector<Bvh2Node>().swap(b_.nodes);
+        out.packets.resize(packets);
         // Packing the triangles is the costly part (random reads of the mesh): in parallel.
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 256),
                           [&](const auto& r) {
                               for (std::size_t l = r.begin(); l < r.end(); ++l)
-                                  fill_leaf(leaves_[l]);
+                                  fill_leaf(leaves_[l], ids);
                           });
         return out;
     }
@@ -77,13 +97,13 @@ private:
         return NodeRef::leaf(first, count);
     }
 
-    void fill_leaf(const Leaf& leaf) {
+    void fill_leaf(const Leaf& leaf, const LargeVector<std::uint32_t>& ids) {
         for (std::uint32_t k = 0; k < (leaf.count + 3) / 4; ++k) {
             TriPacket4& pk = out_->packets[leaf.first_packet + k];
             for (int lane = 0; lane < 4; ++lane) {
                 const std::uint32_t i = 4 * k + static_cast<std::uint32_t>(lane);
                 if (i < leaf.count)
-                    set_packet_lane(pk, lane, refs_[leaf.first_ref + i].id, mesh_);
+                    set_packet_lane(pk, lane, ids[leaf.first_ref + i], mesh_);
                 else
                     clear_packet_lane(pk, lane);
             }
@@ -132,18 +152,17 @@ private:
         return NodeRef::inner(index);
     }
 
-    const Bvh2& b_;
-    const LargeVector<PrimRef>& refs_;
+    Bvh2& b_;
+    LargeVector<PrimRef>& refs_;
     const TriangleMesh& mesh_;
     WideBvh* out_ = nullptr;
     std::uint32_t next_packet_ = 0;
-    std::vector<Leaf> leaves_;
+    LargeVector<Leaf> leaves_;
 };
 
 } // namespace
 
-WideBvh collapse_to_bvh8(const Bvh2& bvh2, const LargeVector<PrimRef>& refs,
-                         const TriangleMesh& mesh) {
+WideBvh collapse_to_bvh8(Bvh2&& bvh2, LargeVector<PrimRef>&& refs, const TriangleMesh& mesh) {
     return Collapser(bvh2, refs, mesh).run();
 }
 

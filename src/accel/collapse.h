@@ -21,8 +21,8 @@ struct WideBvh {
 /// Collapses `bvh2` (whose leaves own runs of `refs`) into 8-wide nodes, greedily opening the
 /// child with the largest surface area until 8 slots are used. Nodes are numbered in depth-first
 /// pre-order (a parent before its children), so the layout depends only on the tree.
-WideBvh collapse_to_bvh8(const Bvh2& bvh2, const LargeVector<PrimRef>& refs,
-                         const TriangleMesh& mesh);
+/// Consumes `bvh2` and `refs`: they are freed before the packets are allocated.
+WideBvh collapse_to_bvh8(Bvh2&& bvh2, LargeVector<PrimRef>&& refs, const TriangleMesh& mesh);
 
 /// Fills lane `lane` of a packet with triangle `prim` of `mesh`.
 void set_packet_lane(TriPacket4& packet, int lane, std::uint32_t prim, const TriangleMesh& mesh);
