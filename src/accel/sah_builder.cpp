@@ -397,8 +397,9 @@ private:
         } else {
             std::size_t mid = b;
             if (split.axis >= 0)
-                mid = stride > 1 ? partition<true>(b, e, split, binner, lcbox, rcbox, &lbox, &rbox)
-                                 : partition<false>(b, e, split, binner, lcbox, rcbox);
+                mid = stride > 1
+                          ? partition_with_boxes(b, e, split, binner, lcbox, rcbox, lbox, rbox)
+                          : partition(b, e, split, binner, lcbox, rcbox);
             if (mid == b || mid == e) {
                 // All centroids in one place (coincident triangles) or past the depth cap: halve.
                 mid = b + n / 2;
@@ -692,11 +693,62 @@ private:
         return best;
     }
 
-    /// Hoare-style partition by bin, gathering each side's centroid bounds on the way (and,
-    /// with kBoxes, each side's bounds too: for splits chosen from a sample).
-    template <bool kBoxes>
+    /// Partitions refs [b, e) by the split's bin, returning where the right side starts, and
+    /// gathers each side's centroid bounds. Branch-free (Lomuto's scheme: every reference is
+    /// swapped with the first right one, which only moves when the reference goes left): the
+    /// side of a reference is a coin toss to the branch predictor, and for the nodes that fit
+    /// in cache this measured 2-10% faster than a Hoare partition's two loops.
     std::size_t partition(std::size_t b, std::size_t e, const Split& s, const Binner& binner,
-                          Box4& lcbox, Box4& rcbox, Box4* lbox = nullptr, Box4* rbox = nullptr) {
+                          Box4& lcbox, Box4& rcbox) {
+        const int axis = s.axis;
+        const float k1 = static_cast<float>(s.bin + 1);
+        PrimRef* refs = refs_.data();
+        std::size_t m = b;
+#if defined(__SSE2__)
+        __m128 llo = _mm_load_ps(lcbox.lo), lhi = _mm_load_ps(lcbox.hi);
+        __m128 rlo = _mm_load_ps(rcbox.lo), rhi = _mm_load_ps(rcbox.hi);
+        const __m128 inf = _mm_set1_ps(Box4::kInf), ninf = _mm_set1_ps(-Box4::kInf);
+        // c where the mask is set, `other` elsewhere.
+        auto pick = [](__m128 mask, __m128 c, __m128 other) {
+            return _mm_or_ps(_mm_and_ps(mask, c), _mm_andnot_ps(mask, other));
+        };
+        for (std::size_t k = b; k < e; ++k) {
+            const __m128 l = _mm_loadu_ps(refs[k].lo), h = _mm_loadu_ps(refs[k].hi);
+            const __m128 c = _mm_add_ps(l, h);
+            const bool left = binner.left_of(refs[k], axis, k1);
+            const __m128 is_left = _mm_castsi128_ps(_mm_set1_epi32(left ? -1 : 0));
+            llo = _mm_min_ps(llo, pick(is_left, c, inf));
+            lhi = _mm_max_ps(lhi, pick(is_left, c, ninf));
+            rlo = _mm_min_ps(rlo, pick(is_left, inf, c));
+            rhi = _mm_max_ps(rhi, pick(is_left, ninf, c));
+            const __m128 ml = _mm_loadu_ps(refs[m].lo), mh = _mm_loadu_ps(refs[m].hi);
+            _mm_storeu_ps(refs[k].lo, ml);
+            _mm_storeu_ps(refs[k].hi, mh);
+            _mm_storeu_ps(refs[m].lo, l);
+            _mm_storeu_ps(refs[m].hi, h);
+            m += left ? 1 : 0;
+        }
+        _mm_store_ps(lcbox.lo, llo);
+        _mm_store_ps(lcbox.hi, lhi);
+        _mm_store_ps(rcbox.lo, rlo);
+        _mm_store_ps(rcbox.hi, rhi);
+#else
+        for (std::size_t k = b; k < e; ++k) {
+            const bool left = binner.left_of(refs[k], axis, k1);
+            (left ? lcbox : rcbox).extend_centroid(refs[k]);
+            std::swap(refs[k], refs[m]);
+            m += left ? 1 : 0;
+        }
+#endif
+        return m;
+    }
+
+    /// The same partition for large nodes whose split was chosen from a sample: Hoare's scheme
+    /// (each misplaced pair swapped once: half the memory traffic, which dominates out of
+    /// cache), gathering each side's bounds as well as its centroid bounds.
+    std::size_t partition_with_boxes(std::size_t b, std::size_t e, const Split& s,
+                                     const Binner& binner, Box4& lcbox, Box4& rcbox, Box4& lbox,
+                                     Box4& rbox) {
         const int axis = s.axis;
         const float k1 = static_cast<float>(s.bin + 1);
         PrimRef* refs = refs_.data();
@@ -707,15 +759,13 @@ private:
         const Box4 none = Box4::empty();
         __m128 lblo = _mm_load_ps(none.lo), lbhi = _mm_load_ps(none.hi);
         __m128 rblo = lblo, rbhi = lbhi;
-        // One reference into a side's centroid bounds (and bounds).
+        // One reference into a side's centroid bounds and bounds.
         auto take = [](const PrimRef& r, __m128& clo, __m128& chi, __m128& blo, __m128& bhi) {
             const __m128 l = _mm_loadu_ps(r.lo), h = _mm_loadu_ps(r.hi), c = _mm_add_ps(l, h);
             clo = _mm_min_ps(clo, c);
             chi = _mm_max_ps(chi, c);
-            if constexpr (kBoxes) {
-                blo = _mm_min_ps(blo, l);
-                bhi = _mm_max_ps(bhi, h);
-            }
+            blo = _mm_min_ps(blo, l);
+            bhi = _mm_max_ps(bhi, h);
         };
         for (;;) {
             while (i < j && binner.left_of(refs[i], axis, k1))
@@ -730,30 +780,20 @@ private:
         _mm_store_ps(lcbox.hi, lhi);
         _mm_store_ps(rcbox.lo, rlo);
         _mm_store_ps(rcbox.hi, rhi);
-        if constexpr (kBoxes) {
-            _mm_store_ps(lbox->lo, lblo);
-            _mm_store_ps(lbox->hi, lbhi);
-            _mm_store_ps(rbox->lo, rblo);
-            _mm_store_ps(rbox->hi, rbhi);
-        } else {
-            (void)lbox;
-            (void)rbox;
-        }
+        _mm_store_ps(lbox.lo, lblo);
+        _mm_store_ps(lbox.hi, lbhi);
+        _mm_store_ps(rbox.lo, rblo);
+        _mm_store_ps(rbox.hi, rbhi);
 #else
-        if constexpr (kBoxes)
-            *lbox = *rbox = Box4::empty();
-        else
-            (void)lbox, (void)rbox;
+        lbox = rbox = Box4::empty();
         for (;;) {
             while (i < j && binner.left_of(refs[i], axis, k1)) {
-                if constexpr (kBoxes)
-                    lbox->extend(refs[i]);
+                lbox.extend(refs[i]);
                 lcbox.extend_centroid(refs[i++]);
             }
             while (i < j && !binner.left_of(refs[j - 1], axis, k1)) {
                 --j;
-                if constexpr (kBoxes)
-                    rbox->extend(refs[j]);
+                rbox.extend(refs[j]);
                 rcbox.extend_centroid(refs[j]);
             }
             if (i >= j)
