@@ -8,8 +8,10 @@
 #include <tritrace/core/timer.h>
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -86,31 +88,44 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
     // Boxes of the triangles that can be hit, in parallel; degenerate ones are left out.
     const std::size_t n = mesh.triangle_count();
     LargeVector<detail::PrimRef> refs(n);
+    std::atomic<bool> any_degenerate{false};
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+        bool degenerate = false;
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
             const auto c = mesh.corners(i);
             const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
             // pad_ marks the ones to leave out: no ray can hit a degenerate triangle.
+            const bool skip = is_degenerate(c[0], c[1], c[2]);
             refs[i] = {{lo.x, lo.y, lo.z},
                        static_cast<std::uint32_t>(i),
                        {hi.x, hi.y, hi.z},
-                       is_degenerate(c[0], c[1], c[2]) ? 1u : 0u};
+                       skip ? 1u : 0u};
+            degenerate |= skip;
         }
+        if (degenerate)
+            any_degenerate.store(true, std::memory_order_relaxed);
     });
-    refs.erase(std::remove_if(refs.begin(), refs.end(),
-                              [](const detail::PrimRef& r) { return r.pad_ != 0; }),
-               refs.end());
+    if (any_degenerate) // a serial pass over all references, only where it is needed
+        refs.erase(std::remove_if(refs.begin(), refs.end(),
+                                  [](const detail::PrimRef& r) { return r.pad_ != 0; }),
+                   refs.end());
 
     const double prep_ms = timer.elapsed_ms();
     detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config, &mesh);
     const double sah_ms = timer.elapsed_ms();
-    detail::WideBvh wide = detail::collapse_to_bvh8(std::move(bvh2), std::move(refs), mesh);
+    // The mesh's hash (for save/load) is serial; it runs beside the collapse, whose 8-wide
+    // nodes are made by one thread.
+    detail::WideBvh wide;
+    std::uint64_t hash = 0;
+    tbb::parallel_invoke(
+        [&] { wide = detail::collapse_to_bvh8(std::move(bvh2), std::move(refs), mesh); },
+        [&] { hash = mesh_hash(mesh); });
     const double collapse_ms = timer.elapsed_ms();
     Bvh out;
     out.nodes_ = std::move(wide.nodes);
     out.packets_ = std::move(wide.packets);
     out.root_ = wide.root;
-    out.mesh_hash_ = mesh_hash(mesh);
+    out.mesh_hash_ = hash;
     out.triangle_count_ = static_cast<std::uint32_t>(n);
     out.build_times_ = {prep_ms, sah_ms - prep_ms, collapse_ms - sah_ms};
     out.update_traversal_hints();

@@ -28,13 +28,13 @@ namespace {
 constexpr int kMaxBins = 64;
 constexpr std::size_t kParallelRecursion = 4096;  // smaller subtrees are built by one task
 constexpr std::size_t kParallelBinning = 1 << 16; // larger nodes are binned by several tasks
-// Medium and fast builds choose the splits of large nodes from every kSampleStride-th
-// reference: with thousands of references a sample chooses the same planes as the whole
-// (measured: SAH cost within 0.1%) and binning, the builder's costliest loop, does a
-// kSampleStride-th of the work there. The children's boxes are still exact (the partition
-// computes them).
+// Medium and fast builds choose the splits of nodes of kSampleMinRefs+ references from every
+// kSampleStride-th one: a sample of a thousand or more chooses planes as good as the whole
+// (SAH cost of the benchmark scenes' trees within 0.1%, some lower) and binning, the builder's
+// costliest loop, does a quarter of the work there. The children's boxes are still exact (the
+// partition computes them).
 constexpr std::size_t kSampleStride = 4;
-constexpr std::size_t kSampleMinRefs = 1 << 14;
+constexpr std::size_t kSampleMinRefs = 1 << 12;
 // Below this depth the SAH decides; deeper (adversarial inputs) the range is simply halved,
 // which bounds the depth by kSahDepth + log2(n) and so the traversal stack.
 constexpr int kSahDepth = 64;
