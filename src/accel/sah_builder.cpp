@@ -75,8 +75,14 @@ struct alignas(16) Box4 {
     }
     /// The centroid (doubled, as PrimRef::centroid2) as a degenerate box.
     void extend_centroid(const PrimRef& r) {
+#if defined(__SSE2__) // in registers: a float[4] on the stack stalls its reload
+        const __m128 c = _mm_add_ps(_mm_loadu_ps(r.lo), _mm_loadu_ps(r.hi));
+        _mm_store_ps(lo, _mm_min_ps(_mm_load_ps(lo), c));
+        _mm_store_ps(hi, _mm_max_ps(_mm_load_ps(hi), c));
+#else
         float c[4] = {r.lo[0] + r.hi[0], r.lo[1] + r.hi[1], r.lo[2] + r.hi[2], 0};
         extend(c, c);
+#endif
     }
     float half_area() const {
         const float dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
@@ -278,7 +284,8 @@ public:
                 : cfg.quality == BuildQuality::High ? 64
                                                     : 16)
         , max_leaf_(std::clamp<std::size_t>(cfg.max_leaf_size, 1, 16))
-        , avx2_(use_avx2(cfg)) {}
+        , avx2_(use_avx2(cfg))
+        , simd_(cfg.simd && default_simd_path() != SimdPath::Scalar) {}
 
     Bvh2 run() {
         Bvh2 out;
@@ -660,6 +667,18 @@ private:
         } else {
             fill2(b, e, bins);
         }
+#if defined(__SSE2__)
+        if (simd_)
+            return best_split_sse(bins, binner);
+#endif
+        return best_split(bins, binner);
+    }
+
+    /// The SAH sweep: the cost of splitting after bin i is area(left) * packets(left) +
+    /// area(right) * packets(right); the cheapest split of the lowest axis, then bin, wins.
+    /// The portable reference for best_split_sse.
+    static Split best_split(const Bins& bins, const Binner& binner) {
+        const int nb = binner.count();
         Split best;
         for (int a = 0; a < 3; ++a) {
             if (binner.scale[a] == 0.0f)
@@ -687,10 +706,99 @@ private:
                 }
             }
         }
-        if (best.axis >= 0) // the two sides' exact bounds, from the bins
-            for (int i = 0; i < nb; ++i)
-                (i <= best.bin ? best.left : best.right).extend(bins.bin_box(best.axis, i));
+        finish(best, bins, binner);
         return best;
+    }
+
+#if defined(__SSE2__)
+    /// best_split with the three axes in the lanes of SSE vectors and no branches: the same
+    /// operations in the same order, so the same split (for small nodes the sweep, not the
+    /// binning, is most of the search).
+    static Split best_split_sse(const Bins& bins, const Binner& binner) {
+        const int nb = binner.count();
+        struct Acc { // three boxes as (-lo, hi), and three counts
+            __m128 nlo[3], hi[3];
+            __m128i count = _mm_setzero_si128();
+            Acc() {
+                for (int a = 0; a < 3; ++a)
+                    nlo[a] = hi[a] = _mm_set1_ps(-Box4::kInf);
+            }
+            /// Adds bin i; returns the three boxes' half areas.
+            __m128 add(const Bins& bins, int i) {
+                __m128 d[4];
+                for (int a = 0; a < 3; ++a) {
+                    nlo[a] = _mm_max_ps(nlo[a], _mm_load_ps(bins.box[a][i]));
+                    hi[a] = _mm_max_ps(hi[a], _mm_load_ps(bins.box[a][i] + 4));
+                    d[a] = _mm_add_ps(hi[a], nlo[a]); // hi - lo, exactly
+                }
+                d[3] = _mm_setzero_ps();
+                _MM_TRANSPOSE4_PS(d[0], d[1], d[2], d[3]); // d[k] = extent k of the 3 boxes
+                count = _mm_add_epi32(count, _mm_set_epi32(0, static_cast<int>(bins.count[2][i]),
+                                                           static_cast<int>(bins.count[1][i]),
+                                                           static_cast<int>(bins.count[0][i])));
+                const __m128 area =
+                    _mm_add_ps(_mm_add_ps(_mm_mul_ps(d[0], d[1]), _mm_mul_ps(d[1], d[2])),
+                               _mm_mul_ps(d[2], d[0]));
+                return _mm_andnot_ps(_mm_cmplt_ps(d[0], _mm_setzero_ps()), area);
+            }
+            /// packets(count) for the three axes.
+            __m128 packets() const {
+                return _mm_cvtepi32_ps(_mm_srli_epi32(_mm_add_epi32(count, _mm_set1_epi32(3)), 2));
+            }
+            __m128 nonempty() const {
+                return _mm_castsi128_ps(
+                    _mm_xor_si128(_mm_cmpeq_epi32(count, _mm_setzero_si128()), _mm_set1_epi32(-1)));
+            }
+        };
+        alignas(16) float right_cost[kMaxBins][4];
+        alignas(16) float right_ok[kMaxBins][4];
+        {
+            Acc r;
+            for (int i = nb - 1; i > 0; --i) {
+                const __m128 area = r.add(bins, i);
+                _mm_store_ps(right_cost[i], _mm_mul_ps(area, r.packets()));
+                _mm_store_ps(right_ok[i], r.nonempty());
+            }
+        }
+        const __m128 axis_ok = _mm_castsi128_ps(_mm_set_epi32(0, binner.scale[2] != 0.0f ? -1 : 0,
+                                                              binner.scale[1] != 0.0f ? -1 : 0,
+                                                              binner.scale[0] != 0.0f ? -1 : 0));
+        __m128 best_cost = _mm_set1_ps(Box4::kInf);
+        __m128i best_bin = _mm_set1_epi32(-1);
+        Acc l;
+        for (int i = 0; i + 1 < nb; ++i) {
+            const __m128 area = l.add(bins, i);
+            const __m128 cost =
+                _mm_add_ps(_mm_mul_ps(area, l.packets()), _mm_load_ps(right_cost[i + 1]));
+            const __m128 better = _mm_and_ps(
+                _mm_and_ps(_mm_and_ps(l.nonempty(), _mm_load_ps(right_ok[i + 1])), axis_ok),
+                _mm_cmplt_ps(cost, best_cost));
+            best_cost = _mm_or_ps(_mm_and_ps(better, cost), _mm_andnot_ps(better, best_cost));
+            const __m128i b = _mm_castps_si128(better);
+            best_bin =
+                _mm_or_si128(_mm_and_si128(b, _mm_set1_epi32(i)), _mm_andnot_si128(b, best_bin));
+        }
+        alignas(16) float costs[4];
+        alignas(16) int bins_at[4];
+        _mm_store_ps(costs, best_cost);
+        _mm_store_si128(reinterpret_cast<__m128i*>(bins_at), best_bin);
+        Split best;
+        for (int a = 0; a < 3; ++a)
+            if (bins_at[a] >= 0 && costs[a] < best.cost) {
+                best.axis = a;
+                best.bin = bins_at[a];
+                best.cost = costs[a];
+            }
+        finish(best, bins, binner);
+        return best;
+    }
+#endif
+
+    /// The two sides' exact bounds, from the bins.
+    static void finish(Split& best, const Bins& bins, const Binner& binner) {
+        if (best.axis >= 0)
+            for (int i = 0; i < binner.count(); ++i)
+                (i <= best.bin ? best.left : best.right).extend(bins.bin_box(best.axis, i));
     }
 
     /// Partitions refs [b, e) by the split's bin, returning where the right side starts, and
@@ -828,6 +936,7 @@ private:
     const int bins_;
     const std::size_t max_leaf_;
     const bool avx2_;
+    const bool simd_; // SSE2 code where it is not the only code (see BvhBuildConfig::simd)
     Bvh2Node* nodes_ = nullptr;
     std::atomic<std::uint32_t> next_node_{0};
     std::atomic<std::size_t> placed_{0};
