@@ -50,6 +50,17 @@ detail::TraverseFn traverse_fn(SimdPath p) noexcept {
     return detail::traverse_scalar;
 }
 
+detail::TraceOneFn trace_one_fn(SimdPath p) noexcept {
+#if defined(TT_HAVE_X86_SIMD)
+    if (p == SimdPath::Avx512)
+        return detail::trace_one_avx512;
+    if (p == SimdPath::Avx2)
+        return detail::trace_one_avx2;
+#endif
+    (void)p;
+    return detail::trace_one_scalar;
+}
+
 } // namespace
 
 bool simd_path_supported(SimdPath path) noexcept {
@@ -142,10 +153,7 @@ detail::BvhView Bvh::traversal_view() const noexcept {
 }
 
 Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
-    Hit hit;
-    const detail::BvhView view = traversal_view();
-    traverse_fn(path_)(view, &ray, &hit, 1, q);
-    return hit;
+    return trace_one_fn(path_)(traversal_view(), ray, q);
 }
 
 Hit Bvh::intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const noexcept {

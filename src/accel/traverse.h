@@ -36,6 +36,12 @@ void traverse_avx2_single(const BvhView&, const Ray*, Hit*, std::size_t, Query) 
 void traverse_avx2_any_streams(const BvhView&, const Ray* rays, Hit* hits, const std::uint32_t* ids,
                                std::size_t n) noexcept;
 
+/// One ray, straight into its walk (the single-ray API: no batch dispatch on the way).
+using TraceOneFn = Hit (*)(const BvhView& bvh, const Ray& ray, Query q) noexcept;
+Hit trace_one_scalar(const BvhView&, const Ray&, Query) noexcept;
+Hit trace_one_avx2(const BvhView&, const Ray&, Query) noexcept;
+Hit trace_one_avx512(const BvhView&, const Ray&, Query) noexcept;
+
 /// The scalar walk, also counting the nodes and packets it tests for each ray (counts[2*i] and
 /// counts[2*i+1]). The order of work is the same on every path, so the counts are too.
 void traverse_scalar_counted(const BvhView&, const Ray*, Hit*, std::uint32_t* counts, std::size_t,

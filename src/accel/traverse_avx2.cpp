@@ -43,4 +43,8 @@ void traverse_avx2_single(const BvhView& bvh, const Ray* rays, Hit* hits, std::s
     trace_range<Ops>(bvh, rays, hits, count, q);
 }
 
+Hit trace_one_avx2(const BvhView& bvh, const Ray& ray, Query q) noexcept {
+    return trace_single<Ops>(bvh, ray, q);
+}
+
 } // namespace tritrace::detail

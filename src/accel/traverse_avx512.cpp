@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
-// AVX-512 traversal: coherent batches as 16-ray groups (frustum or packet walks, below); single
-// rays and incoherent batches go to the AVX2 code, which measured faster for them than the same
-// code compiled for AVX-512. Compiled with -mavx512f -mavx512vl; entered only when the CPU
-// reports both (bvh.cpp).
+// AVX-512 traversal: coherent batches as 16-ray groups (frustum or packet walks, below);
+// incoherent batches go to the AVX2 code. Single rays (trace_one_avx512) run the AVX2 file's
+// tests compiled here: the same 256-bit operations, with AVX-512VL's 32 vector registers
+// (fewer spills; 3-4% faster for primary rays, the same within 2% for the others, measured
+// interleaved). Compiled with -mavx512f -mavx512vl; entered only when the CPU reports both
+// (bvh.cpp).
 #include "traverse.h"
 
 #include <immintrin.h>
@@ -19,8 +21,8 @@ namespace {
 #include "traverse_impl.h"
 #include "traverse_x86.h"
 
-/// The single-ray tests, for the rays a packet walk hands to single-ray walks: the same as the
-/// AVX2 file's.
+/// The single-ray tests, for single rays and the rays a packet walk hands to single-ray walks:
+/// the same as the AVX2 file's.
 struct Ops : X86PacketOps {
     template <bool Robust>
     static unsigned node(const Bvh8Node& n, const RayRegs& g, const RayPre& r, float t_max,
@@ -621,6 +623,10 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
 void traverse_avx512(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                      Query q) noexcept {
     trace_range_groups<Ops>(bvh, rays, hits, count, q);
+}
+
+Hit trace_one_avx512(const BvhView& bvh, const Ray& ray, Query q) noexcept {
+    return trace_single<Ops>(bvh, ray, q);
 }
 
 } // namespace tritrace::detail

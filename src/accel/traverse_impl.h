@@ -308,6 +308,21 @@ inline void store_hit(Hit* out, const float tuv[3], std::uint32_t prim) {
 }
 
 template <class Ops>
+Hit trace_single(const BvhView& bvh, const Ray& ray, Query q) {
+    float r[8];
+    __builtin_memcpy(r, &ray, sizeof r);
+    float tuv[3];
+    std::uint32_t prim;
+    if (q == Query::AnyHit)
+        trace_one<Ops, true>(bvh, r, tuv, prim);
+    else
+        trace_one<Ops, false>(bvh, r, tuv, prim);
+    Hit hit;
+    store_hit(&hit, tuv, prim);
+    return hit;
+}
+
+template <class Ops>
 void trace_range(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) {
     for (std::size_t i = 0; i < count; ++i) {
         float r[8];

@@ -94,4 +94,8 @@ void traverse_scalar_counted(const BvhView& bvh, const Ray* rays, Hit* hits, std
     }
 }
 
+Hit trace_one_scalar(const BvhView& bvh, const Ray& ray, Query q) noexcept {
+    return trace_single<Ops>(bvh, ray, q);
+}
+
 } // namespace tritrace::detail
