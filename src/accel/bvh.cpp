@@ -93,16 +93,23 @@ void Bvh::set_simd_path(SimdPath path) {
 
 Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
     Timer timer;
-    mesh.validate();
     if (mesh.triangle_count() >= kInvalidPrim)
         throw std::length_error("Bvh::build: too many triangles");
     // Boxes of the triangles that can be hit, in parallel; degenerate ones are left out.
     const std::size_t n = mesh.triangle_count();
     LargeVector<detail::PrimRef> refs(n);
-    std::atomic<bool> any_degenerate{false};
+    std::atomic<bool> any_degenerate{false}, bad_index{false};
+    const std::size_t vertices = mesh.vertex_count();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
         bool degenerate = false;
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            // The indices are checked here rather than in a serial pass of their own (mesh
+            // .validate(), which then names the first bad triangle).
+            const auto& tri = mesh.triangles[i];
+            if (tri[0] >= vertices || tri[1] >= vertices || tri[2] >= vertices) {
+                bad_index.store(true, std::memory_order_relaxed);
+                continue;
+            }
             const auto c = mesh.corners(i);
             const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
             // pad_ marks the ones to leave out: no ray can hit a degenerate triangle.
@@ -116,7 +123,9 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
         if (degenerate)
             any_degenerate.store(true, std::memory_order_relaxed);
     });
-    if (any_degenerate) // a serial pass over all references, only where it is needed
+    if (bad_index)
+        mesh.validate(); // throws, naming the triangle
+    if (any_degenerate)  // a serial pass over all references, only where it is needed
         refs.erase(std::remove_if(refs.begin(), refs.end(),
                                   [](const detail::PrimRef& r) { return r.pad_ != 0; }),
                    refs.end());

@@ -19,6 +19,7 @@
 #include <optional>
 #include <random>
 #include <set>
+#include <stdexcept>
 
 namespace tritrace {
 namespace {
@@ -256,6 +257,17 @@ TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
         const Hit want = oracle.intersect(r), got = a.intersect(r);
         ASSERT_EQ(want.prim, got.prim);
         ASSERT_EQ(want.t, got.t);
+    }
+}
+
+TEST(Bvh, BuildRejectsVertexIndicesOutOfRangeNamingTheTriangle) {
+    TriangleMesh mesh = test::make_random_triangles(3, 20000); // several parallel chunks
+    mesh.triangles[12345][1] = static_cast<std::uint32_t>(mesh.vertices.size());
+    try {
+        (void)Bvh::build(mesh);
+        FAIL() << "expected std::out_of_range";
+    } catch (const std::out_of_range& e) {
+        EXPECT_NE(std::string(e.what()).find("triangle 12345"), std::string::npos) << e.what();
     }
 }
 
