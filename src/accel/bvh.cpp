@@ -132,14 +132,14 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
 
     const double prep_ms = timer.elapsed_ms();
     detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config, &mesh);
+    LargeVector<detail::PrimRef>().swap(refs); // the tree keeps the ids: free the pages now
     const double sah_ms = timer.elapsed_ms();
     // The mesh's hash (for save/load) is serial; it runs beside the collapse, whose 8-wide
     // nodes are made by one thread.
     detail::WideBvh wide;
     std::uint64_t hash = 0;
-    tbb::parallel_invoke(
-        [&] { wide = detail::collapse_to_bvh8(std::move(bvh2), std::move(refs), mesh); },
-        [&] { hash = mesh_hash(mesh); });
+    tbb::parallel_invoke([&] { wide = detail::collapse_to_bvh8(std::move(bvh2), mesh); },
+                         [&] { hash = mesh_hash(mesh); });
     const double collapse_ms = timer.elapsed_ms();
     Bvh out;
     out.nodes_ = std::move(wide.nodes);

@@ -32,52 +32,30 @@ namespace {
 
 class Collapser {
 public:
-    Collapser(Bvh2& b, LargeVector<PrimRef>& refs, const TriangleMesh& mesh)
+    Collapser(Bvh2& b, const TriangleMesh& mesh)
         : b_(b)
-        , refs_(refs)
         , mesh_(mesh) {}
 
     WideBvh run() {
         WideBvh out;
         out_ = &out;
-        if (b_.node_count == 0)
+        if (b_.nodes.empty())
             return out;
-        // Exact sizes up front: one packet per 4 triangles of each leaf.
-        std::size_t packets = 0, inner = 0, leaves = 0;
-        for (std::size_t i = 0; i < b_.node_count; ++i) {
-            if (b_.nodes[i].is_leaf()) {
-                packets += (b_.nodes[i].count + 3) / 4;
-                ++leaves;
-            } else {
-                ++inner;
-            }
-        }
         // Fresh pages are a large part of the build time (in a VM, up to 5 ms per 2 MiB page
-        // on first touch), so each array goes back to the allocator as soon as it is no longer
-        // needed and the next allocations may reuse its pages: first the triangle ids of the
-        // references (all the packets need of them), then the references are freed, then the
-        // 8-wide nodes are made, then the binary tree is freed and the packets are filled.
-        LargeVector<std::uint32_t> ids(refs_.size());
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, b_.node_count, 4096),
-                          [&](const auto& r) {
-                              for (std::size_t i = r.begin(); i < r.end(); ++i) {
-                                  const Bvh2Node& n = b_.nodes[i];
-                                  for (std::uint32_t k = 0; k < n.count; ++k) // leaves only
-                                      ids[n.first + k] = refs_[n.first + k].id;
-                              }
-                          });
-        LargeVector<PrimRef>().swap(refs_); // (clear() would keep the memory)
+        // on first touch), so the binary tree goes back to the allocator as soon as the 8-wide
+        // nodes are made, before the packets (the largest array) are allocated, which may then
+        // reuse its pages. (Bvh::build freed the references already: the tree keeps the ids.)
         // Reserved, in huge pages: a growing std::vector faults in 4 KiB pages one by one.
-        leaves_.reserve(leaves);
-        out.nodes.reserve(inner / 3 + 1);
+        leaves_.reserve(b_.leaves);
+        out.nodes.reserve(b_.inner / 3 + 1);
         out.root = b_.nodes[0].is_leaf() ? make_leaf(b_.nodes[0]) : make_inner(0);
-        LargeVector<Bvh2Node>().swap(b_.nodes);
-        out.packets.resize(packets);
+        LargeVector<Bvh2Node>().swap(b_.nodes); // (clear() would keep the memory)
+        out.packets.resize(b_.packets);
         // Packing the triangles is the costly part (random reads of the mesh): in parallel.
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 256),
                           [&](const auto& r) {
                               for (std::size_t l = r.begin(); l < r.end(); ++l)
-                                  fill_leaf(leaves_[l], ids);
+                                  fill_leaf(leaves_[l], b_.ids);
                           });
         return out;
     }
@@ -112,7 +90,7 @@ private:
 
     NodeRef make_inner(std::uint32_t bvh2_index) {
         // Open the largest inner child until all 8 slots are used or only leaves remain.
-        std::uint32_t kids[8] = {b_.nodes[bvh2_index].first, b_.nodes[bvh2_index].second};
+        std::uint32_t kids[8] = {b_.nodes[bvh2_index].first, b_.nodes[bvh2_index].first + 1};
         int count = 2;
         while (count < 8) {
             int best = -1;
@@ -128,7 +106,7 @@ private:
                 break;
             const Bvh2Node& opened = b_.nodes[kids[best]];
             kids[best] = opened.first;
-            kids[count++] = opened.second;
+            kids[count++] = opened.first + 1;
         }
         const std::uint32_t index = static_cast<std::uint32_t>(out_->nodes.size());
         out_->nodes.emplace_back();
@@ -153,7 +131,6 @@ private:
     }
 
     Bvh2& b_;
-    LargeVector<PrimRef>& refs_;
     const TriangleMesh& mesh_;
     WideBvh* out_ = nullptr;
     std::uint32_t next_packet_ = 0;
@@ -162,8 +139,8 @@ private:
 
 } // namespace
 
-WideBvh collapse_to_bvh8(Bvh2&& bvh2, LargeVector<PrimRef>&& refs, const TriangleMesh& mesh) {
-    return Collapser(bvh2, refs, mesh).run();
+WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh) {
+    return Collapser(bvh2, mesh).run();
 }
 
 } // namespace tritrace::detail

@@ -5,6 +5,7 @@
 #include "sah_builder.h"
 
 #include <tritrace/accel/bvh.h>
+#include <tritrace/core/assert.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_invoke.h>
@@ -298,19 +299,23 @@ public:
             mesh_ ? n + static_cast<std::size_t>(kSpatialBudget * static_cast<double>(n)) : n;
         refs_.resize(capacity);
         out.nodes.resize(2 * capacity - 1); // default-initialised: no clearing
+        node_slots_ = out.nodes.size();
+        out.ids.resize(capacity);
         nodes_ = out.nodes.data();
+        ids_ = out.ids.data();
         next_node_ = 1;
         Box4 box = Box4::empty(), cbox = Box4::empty();
         bounds(0, n, box, cbox);
         root_area_ = box.half_area();
-        build(0, 0, n, capacity, box, cbox, 0);
+        build(0, 0, n, capacity, box, cbox, 0, nullptr);
         if (cancelled_)
             throw BuildCancelled();
-        out.node_count = next_node_.load();
+        out.leaves = leaves_.load();
+        out.packets = packets_.load();
+        out.inner = inner_.load();
         return out;
     }
 
-private:
     void bounds(std::size_t b, std::size_t e, Box4& box, Box4& cbox) const {
         struct Acc {
             Box4 box = Box4::empty(), cbox = Box4::empty();
@@ -340,12 +345,41 @@ private:
         cbox = acc.cbox;
     }
 
-    void make_leaf(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box) {
+    /// The node slots of one subtree built by one task, and its counts: the subtree's nodes
+    /// are contiguous, no other thread writes next to them (no false sharing of cache lines),
+    /// and it counts without atomics.
+    struct Block {
+        std::uint32_t next, end;
+        std::size_t leaves = 0, packets = 0, inner = 0;
+    };
+
+    /// Two adjacent node slots for the children of a node.
+    std::uint32_t allocate_pair(Block* blk) {
+        if (!blk) {
+            const std::uint32_t left = next_node_.fetch_add(2);
+            TT_ASSERT(left + 2 <= node_slots_);
+            return left;
+        }
+        const std::uint32_t left = blk->next;
+        blk->next += 2;
+        TT_ASSERT(blk->next <= blk->end);
+        return left;
+    }
+
+    void make_leaf(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, Block* blk) {
         Bvh2Node& out = nodes_[node];
         box.store(out);
         out.first = static_cast<std::uint32_t>(b);
-        out.second = 0;
         out.count = static_cast<std::uint32_t>(e - b);
+        for (std::size_t i = b; i < e; ++i) // the leaf's run is final: keep its triangle ids
+            ids_[i] = refs_[i].id;
+        if (blk) {
+            ++blk->leaves;
+            blk->packets += (e - b + 3) / 4;
+        } else {
+            leaves_.fetch_add(1);
+            packets_.fetch_add((e - b + 3) / 4);
+        }
         report(e - b);
     }
 
@@ -355,18 +389,32 @@ private:
 
     /// Node `node` over refs [b, e), which may grow into [e, x) by spatial splits.
     void build(std::uint32_t node, std::size_t b, std::size_t e, std::size_t x, const Box4& box,
-               const Box4& cbox, int depth) {
+               const Box4& cbox, int depth, Block* blk) {
         if (cancelled_.load(std::memory_order_relaxed))
             return;
+        if (!blk && e - b < kParallelRecursion && x - b >= 2) {
+            // This task builds the whole subtree: it has at most 2 (x - b) - 1 nodes (x - b
+            // references at most), this one included. The blocks of disjoint subtrees, and
+            // the nodes above them, fit in the 2 capacity - 1 slots of the array.
+            const std::uint32_t size = static_cast<std::uint32_t>(2 * (x - b) - 2);
+            Block local{next_node_.fetch_add(size), 0};
+            local.end = local.next + size;
+            TT_ASSERT(local.end <= node_slots_);
+            build(node, b, e, x, box, cbox, depth, &local);
+            leaves_.fetch_add(local.leaves);
+            packets_.fetch_add(local.packets);
+            inner_.fetch_add(local.inner);
+            return;
+        }
         const std::size_t n = e - b;
         if (n <= 1) {
-            make_leaf(node, b, e, box);
+            make_leaf(node, b, e, box, blk);
             return;
         }
         // One packet's worth: a leaf costs one packet test, any split at least the traversal
         // cost, so with a traversal cost of 1 or more there is nothing to search.
         if (n <= 4 && n <= max_leaf_ && cfg_.traversal_cost >= 1.0f) {
-            make_leaf(node, b, e, box);
+            make_leaf(node, b, e, box, blk);
             return;
         }
         // Small nodes get fewer bins: the sweep's fixed cost would otherwise dominate them.
@@ -392,7 +440,7 @@ private:
         const float area = box.half_area();
         const float split_cost = cfg_.traversal_cost + (area > 0 ? best_cost / area : packets(n));
         if (n <= max_leaf_ && ((split.axis < 0 && spatial.axis < 0) || packets(n) <= split_cost)) {
-            make_leaf(node, b, e, box);
+            make_leaf(node, b, e, box, blk);
             return;
         }
         Box4 lbox = Box4::empty(), lcbox = Box4::empty(), rbox = Box4::empty(),
@@ -424,18 +472,22 @@ private:
             rb = mid + slack;
             re = e + slack;
         }
-        const std::uint32_t left = next_node_.fetch_add(2);
+        const std::uint32_t left = allocate_pair(blk);
         Bvh2Node& out = nodes_[node];
         box.store(out);
         out.first = left;
-        out.second = left + 1;
         out.count = 0;
-        if (n >= kParallelRecursion)
-            tbb::parallel_invoke([&] { build(left, lb, le, rb, lbox, lcbox, depth + 1); },
-                                 [&] { build(left + 1, rb, re, rx, rbox, rcbox, depth + 1); });
+        if (blk)
+            ++blk->inner;
+        else
+            inner_.fetch_add(1);
+        if (!blk)
+            tbb::parallel_invoke(
+                [&] { build(left, lb, le, rb, lbox, lcbox, depth + 1, nullptr); },
+                [&] { build(left + 1, rb, re, rx, rbox, rcbox, depth + 1, nullptr); });
         else {
-            build(left, lb, le, rb, lbox, lcbox, depth + 1);
-            build(left + 1, rb, re, rx, rbox, rcbox, depth + 1);
+            build(left, lb, le, rb, lbox, lcbox, depth + 1, blk);
+            build(left + 1, rb, re, rx, rbox, rcbox, depth + 1, blk);
         }
     }
 
@@ -938,7 +990,10 @@ private:
     const bool avx2_;
     const bool simd_; // SSE2 code where it is not the only code (see BvhBuildConfig::simd)
     Bvh2Node* nodes_ = nullptr;
+    std::uint32_t* ids_ = nullptr;
+    std::size_t node_slots_ = 0;
     std::atomic<std::uint32_t> next_node_{0};
+    std::atomic<std::size_t> leaves_{0}, packets_{0}, inner_{0};
     std::atomic<std::size_t> placed_{0};
     std::atomic<bool> cancelled_{false};
     std::mutex progress_mutex_;

@@ -23,12 +23,11 @@ struct PrimRef {
     float centroid2(int axis) const { return lo[axis] + hi[axis]; } ///< twice the centre
 };
 
-/// A binary node. Inner nodes have count == 0 and children `first` (left) and `second` (right);
-/// leaves have count > 0 and own refs [first, first + count).
+/// A binary node. Inner nodes have count == 0 and children `first` (left) and `first + 1`
+/// (right); leaves have count > 0 and own refs [first, first + count).
 struct Bvh2Node { // trivially constructible: the builder allocates 2n-1 without touching them
     float lo[3], hi[3];
     std::uint32_t first;
-    std::uint32_t second;
     std::uint32_t count;
     bool is_leaf() const { return count > 0; }
     float half_area() const {
@@ -37,9 +36,13 @@ struct Bvh2Node { // trivially constructible: the builder allocates 2n-1 without
     }
 };
 
+/// The tree: nodes[0] is the root, and only the nodes reached from it are defined (each task's
+/// subtree gets a block of slots, which it may not fill). ids[i] is the triangle of reference
+/// i for every reference in a leaf.
 struct Bvh2 {
-    LargeVector<Bvh2Node> nodes; ///< nodes[0] is the root (absent when there are no prims)
-    std::size_t node_count = 0;
+    LargeVector<Bvh2Node> nodes; ///< empty when there are no prims
+    LargeVector<std::uint32_t> ids;
+    std::size_t leaves = 0, packets = 0, inner = 0; ///< packets: 4-triangle groups of leaves
 };
 
 /// Builds over `refs`, reordering them so every leaf owns a contiguous run. Deterministic: the
