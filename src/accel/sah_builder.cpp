@@ -345,13 +345,17 @@ public:
         cbox = acc.cbox;
     }
 
-    /// The node slots of one subtree built by one task, and its counts: the subtree's nodes
-    /// are contiguous, no other thread writes next to them (no false sharing of cache lines),
-    /// and it counts without atomics.
+    /// The node slots of one subtree built by one task, and its counts. The task takes its
+    /// slots from the shared counter a chunk at a time, within its budget (the most nodes its
+    /// subtree can have), so its nodes are nearly contiguous, no other thread writes next to
+    /// them (no false sharing of cache lines: 5-20% of the SAH phase), the unused tail of the
+    /// array is never touched, and it counts without atomics.
     struct Block {
-        std::uint32_t next, end;
+        std::uint32_t next = 0, end = 0;
+        std::size_t budget = 0; // slots not yet taken
         std::size_t leaves = 0, packets = 0, inner = 0;
     };
+    static constexpr std::size_t kChunk = 512; // slots (16 KiB)
 
     /// Two adjacent node slots for the children of a node.
     std::uint32_t allocate_pair(Block* blk) {
@@ -360,9 +364,16 @@ public:
             TT_ASSERT(left + 2 <= node_slots_);
             return left;
         }
+        if (blk->next + 2 > blk->end) { // chunk sizes and the budget are even
+            const std::size_t take = std::min(kChunk, blk->budget);
+            TT_ASSERT(take >= 2);
+            blk->budget -= take;
+            blk->next = next_node_.fetch_add(static_cast<std::uint32_t>(take));
+            blk->end = blk->next + static_cast<std::uint32_t>(take);
+            TT_ASSERT(blk->end <= node_slots_);
+        }
         const std::uint32_t left = blk->next;
         blk->next += 2;
-        TT_ASSERT(blk->next <= blk->end);
         return left;
     }
 
@@ -394,12 +405,10 @@ public:
             return;
         if (!blk && e - b < kParallelRecursion && x - b >= 2) {
             // This task builds the whole subtree: it has at most 2 (x - b) - 1 nodes (x - b
-            // references at most), this one included. The blocks of disjoint subtrees, and
+            // references at most), this one included. The budgets of disjoint subtrees, and
             // the nodes above them, fit in the 2 capacity - 1 slots of the array.
-            const std::uint32_t size = static_cast<std::uint32_t>(2 * (x - b) - 2);
-            Block local{next_node_.fetch_add(size), 0};
-            local.end = local.next + size;
-            TT_ASSERT(local.end <= node_slots_);
+            Block local;
+            local.budget = 2 * (x - b) - 2;
             build(node, b, e, x, box, cbox, depth, &local);
             leaves_.fetch_add(local.leaves);
             packets_.fetch_add(local.packets);
