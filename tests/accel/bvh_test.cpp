@@ -252,12 +252,17 @@ TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
             }
         }
     EXPECT_EQ(placed, a.stats().triangles);
+    // One triangle per leaf: every subtree uses its whole node budget (2 refs - 1 nodes).
+    BvhBuildConfig single;
+    single.max_leaf_size = 1;
+    const Bvh ones = Bvh::build(mesh, single);
     const BruteForce<WatertightKernel, float> oracle(mesh);
-    for (const Ray& r : test::make_random_rays(8, 300)) {
-        const Hit want = oracle.intersect(r), got = a.intersect(r);
-        ASSERT_EQ(want.prim, got.prim);
-        ASSERT_EQ(want.t, got.t);
-    }
+    for (const Ray& r : test::make_random_rays(8, 300))
+        for (const Bvh* bvh : {&a, &ones}) {
+            const Hit want = oracle.intersect(r), got = bvh->intersect(r);
+            ASSERT_EQ(want.prim, got.prim);
+            ASSERT_EQ(want.t, got.t);
+        }
 }
 
 TEST(Bvh, BuildRejectsVertexIndicesOutOfRangeNamingTheTriangle) {
