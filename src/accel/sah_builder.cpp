@@ -347,9 +347,9 @@ public:
 
     /// The node slots of one subtree built by one task, and its counts. The task takes its
     /// slots from the shared counter a chunk at a time, within its budget (the most nodes its
-    /// subtree can have), so its nodes are nearly contiguous, no other thread writes next to
-    /// them (no false sharing of cache lines: 5-20% of the SAH phase), the unused tail of the
-    /// array is never touched, and it counts without atomics.
+    /// subtree can have), so its nodes are nearly contiguous, other threads write next to them
+    /// only at the chunk edges (false sharing of cache lines had cost 12-20% of the SAH
+    /// phase), the unused tail of the array is never touched, and it counts without atomics.
     struct Block {
         std::uint32_t next = 0, end = 0;
         std::size_t budget = 0; // slots not yet taken
