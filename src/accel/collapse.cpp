@@ -55,7 +55,7 @@ public:
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 256),
                           [&](const auto& r) {
                               for (std::size_t l = r.begin(); l < r.end(); ++l)
-                                  fill_leaf(leaves_[l], b_.ids);
+                                  fill_leaf(leaves_[l]);
                           });
         return out;
     }
@@ -75,13 +75,13 @@ private:
         return NodeRef::leaf(first, count);
     }
 
-    void fill_leaf(const Leaf& leaf, const LargeVector<std::uint32_t>& ids) {
+    void fill_leaf(const Leaf& leaf) {
         for (std::uint32_t k = 0; k < (leaf.count + 3) / 4; ++k) {
             TriPacket4& pk = out_->packets[leaf.first_packet + k];
             for (int lane = 0; lane < 4; ++lane) {
                 const std::uint32_t i = 4 * k + static_cast<std::uint32_t>(lane);
                 if (i < leaf.count)
-                    set_packet_lane(pk, lane, ids[leaf.first_ref + i], mesh_);
+                    set_packet_lane(pk, lane, b_.ids[leaf.first_ref + i], mesh_);
                 else
                     clear_packet_lane(pk, lane);
             }

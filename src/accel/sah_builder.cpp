@@ -252,18 +252,6 @@ __attribute__((target("avx2"))) void bin_refs_avx2(const PrimRef* refs, std::siz
 }
 #endif
 
-/// True when the builder may use its AVX2 code: the bins are the same either way (max is
-/// exact), so this changes the speed, never the tree.
-bool use_avx2(const BvhBuildConfig& cfg) {
-#if defined(TT_HAVE_X86_SIMD)
-    return cfg.simd && default_simd_path() != SimdPath::Scalar &&
-           simd_path_supported(SimdPath::Avx2);
-#else
-    (void)cfg;
-    return false;
-#endif
-}
-
 void bin_refs(bool avx2, const PrimRef* refs, std::size_t i0, std::size_t i1, std::size_t stride,
               const Binner& binner, Bins& even, Bins& odd) {
 #if defined(TT_HAVE_X86_SIMD)
@@ -285,8 +273,9 @@ public:
                 : cfg.quality == BuildQuality::High ? 64
                                                     : 16)
         , max_leaf_(std::clamp<std::size_t>(cfg.max_leaf_size, 1, 16))
-        , avx2_(use_avx2(cfg))
-        , simd_(cfg.simd && default_simd_path() != SimdPath::Scalar) {}
+        , simd_(cfg.simd && default_simd_path() != SimdPath::Scalar)
+        // The bins are the same either way (max is exact): a question of speed, not of tree.
+        , avx2_(simd_ && simd_path_supported(SimdPath::Avx2)) {}
 
     Bvh2 run() {
         Bvh2 out;
@@ -996,8 +985,8 @@ public:
     std::size_t total_ = 0; // references at the start, for progress
     const int bins_;
     const std::size_t max_leaf_;
-    const bool avx2_;
     const bool simd_; // SSE2 code where it is not the only code (see BvhBuildConfig::simd)
+    const bool avx2_; // and AVX2 where the CPU has it
     Bvh2Node* nodes_ = nullptr;
     std::uint32_t* ids_ = nullptr;
     std::size_t node_slots_ = 0;

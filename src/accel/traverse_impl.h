@@ -324,15 +324,6 @@ Hit trace_single(const BvhView& bvh, const Ray& ray, Query q) {
 
 template <class Ops>
 void trace_range(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count, Query q) {
-    for (std::size_t i = 0; i < count; ++i) {
-        float r[8];
-        __builtin_memcpy(r, &rays[i], sizeof r);
-        float tuv[3];
-        std::uint32_t prim;
-        if (q == Query::AnyHit)
-            trace_one<Ops, true>(bvh, r, tuv, prim);
-        else
-            trace_one<Ops, false>(bvh, r, tuv, prim);
-        store_hit(&hits[i], tuv, prim);
-    }
+    for (std::size_t i = 0; i < count; ++i)
+        hits[i] = trace_single<Ops>(bvh, rays[i], q);
 }
