@@ -53,7 +53,9 @@ struct Ops : X86PacketOps {
 constexpr float kHullSlackDown = 1.0f - 1.0f / (1 << 18);
 constexpr float kHullSlackUp = 1.0f + 1.0f / (1 << 18);
 constexpr int kSingleBelow = 2;     // a packet walk continues a lone live ray as a single-ray walk
-constexpr float kPacketBeam = 4.0f; // any-hit beams wider than this many limits go to streams
+constexpr float kPacketBeam = 1.0f; // any-hit beams wider than this many limits go to streams
+// (1 limit: packets 1.5x streams on the 3.7K-triangle bunny, 1.06x on the 110K engine, equal on
+// the million-triangle scenes; at 4 limits they lost 10-20% there)
 
 struct Group16 {
     __m512 ox, oy, oz, tmin, tmax;    // per lane
@@ -576,8 +578,8 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
 
 /// Closest hits: groups, the incoherent ones through the AVX2 file's 8-ray packets (which take
 /// coherent halves) and single rays. Any-hit: groups, the others gathered, a thousand rays at
-/// a time, into octant streams (traverse_x86.h), which measured 1.1-1.3x the single-ray rate on
-/// the million-triangle scenes where packet walks lose.
+/// a time, into octant streams (traverse_x86.h), which measured 1.35-1.6x the single-ray rate
+/// and beat packet walks except on the narrowest beams (kPacketBeam).
 template <class Ops>
 void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                         Query q) {
