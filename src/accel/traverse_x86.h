@@ -136,13 +136,12 @@ struct X86PacketOps {
 };
 
 // ---- 8-ray packets --------------------------------------------------------------------------
-// For coherent rays (same direction octant, same watertight permutation, t_min >= 0): one walk
-// for eight rays, each node's eight boxes tested against all eight rays, each triangle against
-// all eight. Every ray's box tests and triangle tests are the single-ray ones, operation for
-// operation, so closest hits are identical to the single-ray path (ties still go to the lower
-// id); any-hit queries find a hit exactly when the single-ray path does, though not always the
-// same one. (Testing each ray against the 8 boxes and transposing the 8x8 hit bits was tried:
-// 30% slower than this child-by-child loop.)
+// For coherent closest-hit rays (same direction octant, same watertight permutation, t_min >=
+// 0): one walk for eight rays, each node's eight boxes tested against all eight rays, each
+// triangle against all eight. Every ray's box tests and triangle tests are the single-ray ones,
+// operation for operation, so closest hits are identical to the single-ray path (ties still go
+// to the lower id). (Any-hit rays run faster as streams, below.) (Testing each ray against the 8
+// boxes and transposing the 8x8 hit bits was tried: 30% slower than this child-by-child loop.)
 
 struct Packet8 {
     __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz, tmin;
@@ -197,7 +196,6 @@ struct PacketEntry {
     float dist;
 };
 
-template <bool AnyHit>
 void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], float out_t[8],
                    float out_u[8], float out_v[8], std::uint32_t out_prim[8]) {
     alignas(32) float bt[8];
@@ -207,7 +205,6 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
         out_prim[l] = kInvalidPrim;
     }
     __m256 best = _mm256_load_ps(bt);
-    unsigned done = 0; // any-hit rays that are finished
     PacketEntry stack[kStackSize];
     int sp = 0;
     std::uint32_t ref = bvh.root, mask = 0xFF;
@@ -215,7 +212,7 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
         if (ref & kLeafBit) {
             const std::uint32_t first = ref & ((1u << 27) - 1);
             const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
-            for (std::uint32_t k = 0; k < count && mask; ++k) {
+            for (std::uint32_t k = 0; k < count; ++k) {
                 const TriPacket4& pk = bvh.packets[first + k];
                 for (int tri = 0; tri < 4; ++tri) {
                     const std::uint32_t prim = pk.prim[tri];
@@ -303,18 +300,9 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
                             out_u[l] = us[l];
                             out_v[l] = vs[l];
                             out_prim[l] = prim;
-                            if constexpr (AnyHit)
-                                done |= 1u << l;
                         }
                     }
                     best = _mm256_load_ps(bt);
-                    if constexpr (AnyHit) {
-                        mask &= ~done;
-                        if (done == 0xFF)
-                            goto finished;
-                        if (!mask)
-                            break;
-                    }
                 }
             }
         } else {
@@ -346,17 +334,13 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
                 const unsigned m = static_cast<unsigned>(_mm256_movemask_ps(hit)) & mask;
                 if (!m)
                     continue;
-                PacketEntry e{node.child[c].bits, m, AnyHit ? 0.0f : masked_min8(t_near, hit)};
-                if constexpr (AnyHit) {
-                    kids[nk++] = e;
-                } else { // nearest last
-                    int j = nk++;
-                    while (j > 0 && kids[j - 1].dist < e.dist) {
-                        kids[j] = kids[j - 1];
-                        --j;
-                    }
-                    kids[j] = e;
+                const PacketEntry e{node.child[c].bits, m, masked_min8(t_near, hit)};
+                int j = nk++; // nearest last
+                while (j > 0 && kids[j - 1].dist < e.dist) {
+                    kids[j] = kids[j - 1];
+                    --j;
                 }
+                kids[j] = e;
             }
             if (nk > 0) {
                 for (int i = 0; i + 1 < nk; ++i)
@@ -366,73 +350,14 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
                 continue;
             }
         }
-        // Pop the next entry with a ray still interested.
-        for (;;) {
-            if (sp == 0)
-                goto finished;
-            const PacketEntry& e = stack[--sp];
-            mask = e.mask & ~done;
-            if (mask) {
-                ref = e.ref;
-                break;
-            }
-        }
+        if (sp == 0)
+            break;
+        --sp;
+        ref = stack[sp].ref;
+        mask = stack[sp].mask;
     }
-finished:
     for (int l = 0; l < 8; ++l)
         out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
-}
-
-/// A batch: groups of 8 consecutive coherent rays go through trace_packet8, the rest (and any
-/// remainder) through the single-ray walk.
-template <class Ops>
-void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
-                         Query q) {
-    std::size_t i = 0;
-    if (bvh.root != kEmptyRef)
-        for (; i + 8 <= count; i += 8) {
-            // Cheap screen first (direction signs and dominant axis from the raw rays), so that
-            // incoherent batches pay almost nothing for the packet path.
-            auto key = [](const Ray& r) {
-                const float ax = abs_f(r.dir.x), ay = abs_f(r.dir.y), az = abs_f(r.dir.z);
-                const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-                return (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
-                       (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
-            };
-            const int k0 = key(rays[i]);
-            bool same = k0 < 64;
-            for (int l = 1; l < 8 && same; ++l)
-                same = key(rays[i + l]) == k0;
-            if (!same) {
-                trace_range<Ops>(bvh, rays + i, hits + i, 8, q);
-                continue;
-            }
-            RayPre pre[8];
-            bool valid = true;
-            for (int l = 0; l < 8 && valid; ++l) {
-                float r[8];
-                __builtin_memcpy(r, &rays[i + l], sizeof r);
-                valid = setup_ray(r, pre[l]);
-            }
-            Packet8 P;
-            if (!valid || !make_packet8(pre, P)) {
-                trace_range<Ops>(bvh, rays + i, hits + i, 8, q);
-                continue;
-            }
-            float t_max[8], t[8], u[8], v[8];
-            std::uint32_t prim[8];
-            for (int l = 0; l < 8; ++l)
-                t_max[l] = pre[l].t_max;
-            if (q == Query::AnyHit)
-                trace_packet8<true>(bvh, P, t_max, t, u, v, prim);
-            else
-                trace_packet8<false>(bvh, P, t_max, t, u, v, prim);
-            for (int l = 0; l < 8; ++l) {
-                const float tuv[3] = {t[l], u[l], v[l]};
-                store_hit(&hits[i + l], tuv, prim[l]);
-            }
-        }
-    trace_range<Ops>(bvh, rays + i, hits + i, count - i, q);
 }
 
 // ---- any-hit ray streams ----------------------------------------------------------------------
@@ -610,4 +535,74 @@ void trace_any_streams(const BvhView& bvh, const Ray* rays, Hit* hits, const std
     for (int o = 0; o < 8; ++o)
         if (fill[o])
             trace_stream_any<Ops>(bvh, rays, hits, bucket[o], fill[o]);
+}
+
+/// Eight rays' closest hits as one packet when the rays are coherent; false, with nothing
+/// traced, otherwise.
+template <class Ops>
+bool trace_packet8_if_coherent(const BvhView& bvh, const Ray* rays, Hit* hits) {
+    // Cheap screen first (direction signs and dominant axis from the raw rays), so that
+    // incoherent batches pay almost nothing for the packet path.
+    auto key = [](const Ray& r) {
+        const float ax = abs_f(r.dir.x), ay = abs_f(r.dir.y), az = abs_f(r.dir.z);
+        const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+        return (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
+               (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
+    };
+    const int k0 = key(rays[0]);
+    if (k0 >= 64)
+        return false;
+    for (int l = 1; l < 8; ++l)
+        if (key(rays[l]) != k0)
+            return false;
+    RayPre pre[8];
+    for (int l = 0; l < 8; ++l) {
+        float r[8];
+        __builtin_memcpy(r, &rays[l], sizeof r);
+        if (!setup_ray(r, pre[l]))
+            return false;
+    }
+    Packet8 P;
+    if (!make_packet8(pre, P))
+        return false;
+    float t_max[8], t[8], u[8], v[8];
+    std::uint32_t prim[8];
+    for (int l = 0; l < 8; ++l)
+        t_max[l] = pre[l].t_max;
+    trace_packet8(bvh, P, t_max, t, u, v, prim);
+    for (int l = 0; l < 8; ++l) {
+        const float tuv[3] = {t[l], u[l], v[l]};
+        store_hit(&hits[l], tuv, prim[l]);
+    }
+    return true;
+}
+
+/// A batch. Closest hits: groups of 8 consecutive coherent rays go through trace_packet8, the
+/// rest through the single-ray walk. Any-hit: octant streams, a thousand rays at a time
+/// (1.1-1.6x the 8-ray packets on the benchmark's shadow rays, all but its smallest scene,
+/// where they are 10-15% slower; a beam limit like the AVX-512 path's did not find that case
+/// without losing elsewhere).
+template <class Ops>
+void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
+                         Query q) {
+    if (bvh.root == kEmptyRef) {
+        trace_range<Ops>(bvh, rays, hits, count, q);
+        return;
+    }
+    if (q == Query::AnyHit) {
+        constexpr std::size_t kChunk = 1024;
+        std::uint32_t ids[kChunk];
+        for (std::size_t c = 0; c < count; c += kChunk) {
+            const std::size_t n = count - c < kChunk ? count - c : kChunk;
+            for (std::size_t j = 0; j < n; ++j)
+                ids[j] = static_cast<std::uint32_t>(j);
+            trace_any_streams<Ops>(bvh, rays + c, hits + c, ids, n);
+        }
+        return;
+    }
+    std::size_t i = 0;
+    for (; i + 8 <= count; i += 8)
+        if (!trace_packet8_if_coherent<Ops>(bvh, rays + i, hits + i))
+            trace_range<Ops>(bvh, rays + i, hits + i, 8, q);
+    trace_range<Ops>(bvh, rays + i, hits + i, count - i, q);
 }
