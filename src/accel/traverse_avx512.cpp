@@ -52,7 +52,13 @@ struct Ops : X86PacketOps {
 
 constexpr float kHullSlackDown = 1.0f - 1.0f / (1 << 18);
 constexpr float kHullSlackUp = 1.0f + 1.0f / (1 << 18);
-constexpr int kSingleBelow = 2;     // a packet walk continues a lone live ray as a single-ray walk
+// A packet walk continues its live rays as single-ray walks once fewer than kSingleBelow are
+// left, or kSingleBelowWide for closest-hit beams wider than kWideBeam limits, which split up
+// within the first few levels (primary rays over a 2M-triangle terrain: 1.14x with 8 rather
+// than 2; narrower beams lose with 8: 0.9x on the sphereflake, whose beams are 1-4 limits).
+constexpr int kSingleBelow = 2;
+constexpr int kSingleBelowWide = 8;
+constexpr float kWideBeam = 4.0f;
 constexpr float kPacketBeam = 1.0f; // any-hit beams wider than this many limits go to streams
 // (1 limit: packets 1.5x streams on the 3.7K-triangle bunny, 1.06x on the 110K engine, equal on
 // the million-triangle scenes; at 4 limits they lost 10-20% there)
@@ -464,7 +470,8 @@ struct GroupEntry {
 
 /// The packet walk of a coherent group with a wide beam.
 template <class Ops, bool AnyHit>
-void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best16& best) {
+void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best16& best,
+                    int single_below) {
     unsigned done = 0; // any-hit lanes that have their hit
     GroupEntry stack[kStackSize];
     alignas(64) float near[kStackSize][16]; // the lanes' entry distances of each stack entry
@@ -472,7 +479,7 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
     std::uint32_t ref = bvh.root;
     unsigned mask = G.valid;
     for (;;) {
-        if (__builtin_popcount(mask) < kSingleBelow) {
+        if (__builtin_popcount(mask) < single_below) {
             finish_single<Ops, AnyHit>(bvh, rays, ref, mask, best);
             if constexpr (AnyHit)
                 done |= _mm512_cmpneq_epu32_mask(best.prim, _mm512_set1_epi32(-1)) & mask;
@@ -558,9 +565,10 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     else if (q == Query::AnyHit && !(beam <= kPacketBeam))
         return false;
     else if (q == Query::AnyHit)
-        trace_packet16<Ops, true>(bvh, rays, G, best);
+        trace_packet16<Ops, true>(bvh, rays, G, best, kSingleBelow);
     else
-        trace_packet16<Ops, false>(bvh, rays, G, best);
+        trace_packet16<Ops, false>(bvh, rays, G, best,
+                                   beam > kWideBeam ? kSingleBelowWide : kSingleBelow);
     alignas(64) float ts[16], us[16], vs[16];
     alignas(64) std::uint32_t ps[16];
     _mm512_store_ps(ts, best.t);
