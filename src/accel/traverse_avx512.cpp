@@ -93,23 +93,48 @@ inline __m512 pick(int k, __m512 x, __m512 y, __m512 z) {
     return k == 0 ? x : k == 1 ? y : z;
 }
 
+/// rays[0..16) field by field: lane l of out[f] is float f of ray l (origin, t_min, direction,
+/// t_max), by two 8x8 transposes in registers (with 8 gathers of 16 lanes instead, whole
+/// coherent batches ran up to 1.6x slower on the AMD machine of docs/benchmarks.md).
+inline void load_rays16(const Ray* rays, __m512 out[8]) {
+    const float* p = reinterpret_cast<const float*>(rays);
+    __m256 half[2][8];
+    for (int h = 0; h < 2; ++h) {
+        __m256 r[8], t[8], q[8];
+        for (int i = 0; i < 8; ++i)
+            r[i] = _mm256_loadu_ps(p + 8 * (8 * h + i));
+        for (int i = 0; i < 4; ++i) { // rays 2i, 2i+1 interleaved: fields 0,1,4,5 and 2,3,6,7
+            t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+            t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+        }
+        for (int i = 0; i < 2; ++i) { // rays 4i..4i+3: fields k | k+4 for k = 0..3
+            q[4 * i + 0] = _mm256_shuffle_ps(t[4 * i], t[4 * i + 2], _MM_SHUFFLE(1, 0, 1, 0));
+            q[4 * i + 1] = _mm256_shuffle_ps(t[4 * i], t[4 * i + 2], _MM_SHUFFLE(3, 2, 3, 2));
+            q[4 * i + 2] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(1, 0, 1, 0));
+            q[4 * i + 3] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(3, 2, 3, 2));
+        }
+        for (int k = 0; k < 4; ++k) {
+            half[h][k] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x20);
+            half[h][k + 4] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x31);
+        }
+    }
+    for (int f = 0; f < 8; ++f)
+        out[f] = _mm512_castpd_ps(_mm512_insertf64x4(
+            _mm512_castpd256_pd512(_mm256_castps_pd(half[0][f])), _mm256_castps_pd(half[1][f]), 1));
+}
+
 /// Loads and sets up 16 rays; false unless the valid ones are coherent as described above.
 inline bool make_group16(const Ray* rays, Group16& G) {
-    const float* base = reinterpret_cast<const float*>(rays);
-    const __m512i idx =
-        _mm512_mullo_epi32(_mm512_set_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0),
-                           _mm512_set1_epi32(8));
-    auto gather = [&](const float* p) { // the masked form: no undefined start value
-        return _mm512_mask_i32gather_ps(_mm512_setzero_ps(), 0xFFFF, idx, p, 4);
-    };
-    G.ox = gather(base + 0);
-    G.oy = gather(base + 1);
-    G.oz = gather(base + 2);
-    G.tmin = gather(base + 3);
-    const __m512 dx = G.dx = gather(base + 4);
-    const __m512 dy = G.dy = gather(base + 5);
-    const __m512 dz = G.dz = gather(base + 6);
-    G.tmax = gather(base + 7);
+    __m512 f[8];
+    load_rays16(rays, f);
+    G.ox = f[0];
+    G.oy = f[1];
+    G.oz = f[2];
+    G.tmin = f[3];
+    const __m512 dx = G.dx = f[4];
+    const __m512 dy = G.dy = f[5];
+    const __m512 dz = G.dz = f[6];
+    G.tmax = f[7];
     const __m512 zero = _mm512_setzero_ps();
     // setup_ray's validity, lane by lane.
     auto finite = [&](__m512 x) {
