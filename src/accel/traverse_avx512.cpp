@@ -574,6 +574,39 @@ inline int coherence_key(const Ray& r) {
            (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
 }
 
+/// Writes a group's results to hits[0..16) (lanes without a hit, or without a valid ray: t =
+/// inf, u = v = 0, no prim) by a register transpose into four 4-hit stores.
+inline void store_hits16(const Best16& best, unsigned valid, Hit* hits) {
+    static_assert(sizeof(Hit) == 16);
+    const __mmask16 hit = static_cast<__mmask16>(
+        valid &
+        _mm512_cmpneq_epu32_mask(best.prim, _mm512_set1_epi32(static_cast<int>(kInvalidPrim))));
+    const __m512 t = _mm512_mask_blend_ps(hit, _mm512_set1_ps(__builtin_inff()), best.t);
+    const __m512 u = _mm512_maskz_mov_ps(hit, best.u);
+    const __m512 v = _mm512_maskz_mov_ps(hit, best.v);
+    const __m512 p = _mm512_castsi512_ps(
+        _mm512_mask_blend_epi32(hit, _mm512_set1_epi32(static_cast<int>(kInvalidPrim)), best.prim));
+    // Within each 128-bit block (rays 4b..4b+3): x[j] holds ray 4b+j's t, u, v, prim.
+    const __m512d tu_lo = _mm512_castps_pd(_mm512_unpacklo_ps(t, u)),
+                  tu_hi = _mm512_castps_pd(_mm512_unpackhi_ps(t, u)),
+                  vp_lo = _mm512_castps_pd(_mm512_unpacklo_ps(v, p)),
+                  vp_hi = _mm512_castps_pd(_mm512_unpackhi_ps(v, p));
+    const __m512 x0 = _mm512_castpd_ps(_mm512_unpacklo_pd(tu_lo, vp_lo)),
+                 x1 = _mm512_castpd_ps(_mm512_unpackhi_pd(tu_lo, vp_lo)),
+                 x2 = _mm512_castpd_ps(_mm512_unpacklo_pd(tu_hi, vp_hi)),
+                 x3 = _mm512_castpd_ps(_mm512_unpackhi_pd(tu_hi, vp_hi));
+    // Gather block b of x0..x3 into one register: rays 4b..4b+3 in order.
+    const __m512 a01 = _mm512_shuffle_f32x4(x0, x1, _MM_SHUFFLE(1, 0, 1, 0)),
+                 a23 = _mm512_shuffle_f32x4(x2, x3, _MM_SHUFFLE(1, 0, 1, 0)),
+                 b01 = _mm512_shuffle_f32x4(x0, x1, _MM_SHUFFLE(3, 2, 3, 2)),
+                 b23 = _mm512_shuffle_f32x4(x2, x3, _MM_SHUFFLE(3, 2, 3, 2));
+    float* out = reinterpret_cast<float*>(hits);
+    _mm512_storeu_ps(out, _mm512_shuffle_f32x4(a01, a23, _MM_SHUFFLE(2, 0, 2, 0)));
+    _mm512_storeu_ps(out + 16, _mm512_shuffle_f32x4(a01, a23, _MM_SHUFFLE(3, 1, 3, 1)));
+    _mm512_storeu_ps(out + 32, _mm512_shuffle_f32x4(b01, b23, _MM_SHUFFLE(2, 0, 2, 0)));
+    _mm512_storeu_ps(out + 48, _mm512_shuffle_f32x4(b01, b23, _MM_SHUFFLE(3, 1, 3, 1)));
+}
+
 /// Sixteen rays as one group when they are coherent (and, for any-hit queries, their beam is
 /// narrow enough); false, with nothing traced, otherwise.
 template <class Ops>
@@ -594,18 +627,7 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     else
         trace_packet16<Ops, false>(bvh, rays, G, best,
                                    beam > kWideBeam ? kSingleBelowWide : kSingleBelow);
-    alignas(64) float ts[16], us[16], vs[16];
-    alignas(64) std::uint32_t ps[16];
-    _mm512_store_ps(ts, best.t);
-    _mm512_store_ps(us, best.u);
-    _mm512_store_ps(vs, best.v);
-    _mm512_store_si512(ps, best.prim);
-    for (int l = 0; l < 16; ++l) {
-        const bool hit = ((G.valid >> l) & 1) && ps[l] != kInvalidPrim;
-        const float tuv[3] = {hit ? ts[l] : __builtin_inff(), hit ? us[l] : 0.0f,
-                              hit ? vs[l] : 0.0f};
-        store_hit(&hits[l], tuv, hit ? ps[l] : kInvalidPrim);
-    }
+    store_hits16(best, G.valid, hits);
     return true;
 }
 
