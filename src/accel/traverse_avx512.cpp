@@ -223,10 +223,14 @@ inline float lane_max(__m512 v, unsigned m) {
     return -lane_min(_mm512_sub_ps(_mm512_setzero_ps(), v), m); // negation is exact
 }
 
-/// The width of the group's beam where it leaves the scene (origin spread plus the spread of
-/// unit directions times the distance travelled), in units of BvhView::beam_limit.
+/// The width of the group's beam where it leaves the scene, in units of BvhView::beam_limit:
+/// the largest distance of an origin from the first valid ray's, plus the largest distance of a
+/// unit direction from its direction times the distance travelled. (For a row of pixels, the
+/// first ray is at one end, so these are the spreads of origins and directions; measured
+/// against one ray they take 3 lane reductions rather than 13.)
 inline float group_beam(const Group16& G, const BvhView& bvh) {
     const unsigned m = G.valid;
+    const __m512i first = _mm512_set1_epi32(__builtin_ctz(m));
     const __m512 org[3] = {G.ox, G.oy, G.oz};
     const __m512 dx = G.dx, dy = G.dy, dz = G.dz;
     const __m512 len2 = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
@@ -234,18 +238,21 @@ inline float group_beam(const Group16& G, const BvhView& bvh) {
     const __m512 rlen = _mm512_rsqrt14_ps(len2); // approximate: only a heuristic
     const __m512 unit[3] = {_mm512_mul_ps(dx, rlen), _mm512_mul_ps(dy, rlen),
                             _mm512_mul_ps(dz, rlen)};
-    float width = 0, spread = 0;
-    __m512 c2 = _mm512_setzero_ps();
+    const __m512 sign = _mm512_set1_ps(-0.0f);
+    auto from_first = [&](__m512 v) { // |v - v[first]| per lane
+        return andnot_ps(sign, _mm512_sub_ps(v, _mm512_permutexvar_ps(first, v)));
+    };
+    __m512 width = _mm512_setzero_ps(), spread = _mm512_setzero_ps(), c2 = _mm512_setzero_ps();
     for (int k = 0; k < 3; ++k) {
-        width = max_f(width, lane_max(org[k], m) - lane_min(org[k], m));
-        spread = max_f(spread, lane_max(unit[k], m) - lane_min(unit[k], m));
+        width = _mm512_max_ps(width, from_first(org[k]));
+        spread = _mm512_max_ps(spread, from_first(unit[k]));
         const __m512 d = _mm512_sub_ps(org[k], _mm512_set1_ps(bvh.center[k]));
         c2 = _mm512_add_ps(c2, _mm512_mul_ps(d, d));
     }
     const __m512 reach =
         _mm512_min_ps(_mm512_mul_ps(G.tmax, _mm512_mul_ps(len2, rlen)),
                       _mm512_add_ps(_mm512_sqrt_ps(c2), _mm512_set1_ps(bvh.radius)));
-    return (width + spread * lane_max(reach, m)) / bvh.beam_limit;
+    return (lane_max(width, m) + lane_max(spread, m) * lane_max(reach, m)) / bvh.beam_limit;
 }
 
 /// The interval hull of the valid lanes, for the frustum walk.
