@@ -30,11 +30,6 @@ using TraverseFn = void (*)(const BvhView& bvh, const Ray* rays, Hit* hits, std:
 void traverse_scalar(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
 void traverse_avx2(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
 void traverse_avx512(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
-/// The AVX2 single-ray walk for every ray (no packets), for the AVX-512 path's incoherent rays.
-void traverse_avx2_single(const BvhView&, const Ray*, Hit*, std::size_t, Query) noexcept;
-/// Any-hit queries for rays[ids[0..n)] as octant streams (traverse_x86.h), on the AVX2 code.
-void traverse_avx2_any_streams(const BvhView&, const Ray* rays, Hit* hits, const std::uint32_t* ids,
-                               std::size_t n) noexcept;
 
 /// One ray, straight into its walk (the single-ray API: no batch dispatch on the way).
 using TraceOneFn = Hit (*)(const BvhView& bvh, const Ray& ray, Query q) noexcept;

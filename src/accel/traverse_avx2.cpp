@@ -28,21 +28,6 @@ void traverse_avx2(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t c
     trace_range_packets<Ops>(bvh, rays, hits, count, q);
 }
 
-void traverse_avx2_any_streams(const BvhView& bvh, const Ray* rays, Hit* hits,
-                               const std::uint32_t* ids, std::size_t n) noexcept {
-    if (bvh.root == kEmptyRef) {
-        for (std::size_t j = 0; j < n; ++j)
-            trace_range<Ops>(bvh, rays + ids[j], hits + ids[j], 1, Query::AnyHit);
-        return;
-    }
-    trace_any_streams<Ops>(bvh, rays, hits, ids, n);
-}
-
-void traverse_avx2_single(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
-                          Query q) noexcept {
-    trace_range<Ops>(bvh, rays, hits, count, q);
-}
-
 Hit trace_one_avx2(const BvhView& bvh, const Ray& ray, Query q) noexcept {
     return trace_single<Ops>(bvh, ray, q);
 }

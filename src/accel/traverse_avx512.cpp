@@ -638,10 +638,11 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     return true;
 }
 
-/// Closest hits: groups, the incoherent ones through the AVX2 file's 8-ray packets (which take
-/// coherent halves) and single rays. Any-hit: groups, the others gathered, a thousand rays at
-/// a time, into octant streams (traverse_x86.h), which measured 1.35-1.6x the single-ray rate
-/// and beat packet walks except on the narrowest beams (kPacketBeam).
+/// A batch: 16-ray groups where the rays are coherent; groups of one octant and permutation
+/// that still cannot be one (a ray with t_min < 0, say) take the AVX2 file's 8-ray packets for
+/// their closest hits; all other rays are gathered, a thousand at a time, into octant streams
+/// (traverse_x86.h), which measured 1.35-1.6x the single-ray rate on the benchmark's shadow
+/// rays and 1.03-1.57x on its diffuse bounces.
 template <class Ops>
 void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                         Query q) {
@@ -657,28 +658,24 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
         std::size_t i = c;
         for (; i + 16 <= end; i += 16) {
             // Incoherent rays (diffuse bounces) mostly differ in octant already at the first,
-            // middle or last ray: those skip the vector set-up and the 8-ray packet checks.
+            // middle or last ray: those skip the vector set-up.
             const int key = coherence_key(rays[i]);
             const bool mixed =
                 key != coherence_key(rays[i + 7]) || key != coherence_key(rays[i + 15]);
             if (!mixed && trace_group16<Ops>(bvh, rays + i, hits + i, q))
                 continue;
-            if (q == Query::AnyHit) {
+            if (q == Query::Closest && !mixed)
+                traverse_avx2(bvh, rays + i, hits + i, 16, q);
+            else if (q == Query::Closest && similar_directions(rays[i], rays[i + 15]))
+                trace_range<Ops>(bvh, rays + i, hits + i, 16, q); // see similar_directions
+            else
                 for (std::uint32_t l = 0; l < 16; ++l)
                     rest[n_rest++] = static_cast<std::uint32_t>(i - c) + l;
-            } else if (mixed) {
-                traverse_avx2_single(bvh, rays + i, hits + i, 16, q);
-            } else {
-                traverse_avx2(bvh, rays + i, hits + i, 16, q);
-            }
         }
-        if (q == Query::Closest && i < end) // the last few rays
-            traverse_avx2_single(bvh, rays + i, hits + i, end - i, q);
-        else
-            for (; i < end; ++i)
-                rest[n_rest++] = static_cast<std::uint32_t>(i - c);
+        for (; i < end; ++i) // the last few rays
+            rest[n_rest++] = static_cast<std::uint32_t>(i - c);
         if (n_rest)
-            traverse_avx2_any_streams(bvh, rays + c, hits + c, rest, n_rest);
+            trace_streams<Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
     }
 }
 

@@ -360,25 +360,31 @@ void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], f
         out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
 }
 
-// ---- any-hit ray streams ----------------------------------------------------------------------
-// Occlusion rays of a batch, sorted by direction octant into streams of up to 32, walk the tree
+// ---- ray streams -----------------------------------------------------------------------------
+// Incoherent rays of a batch, sorted by direction octant into streams of up to 32, walk the tree
 // together (Embree's stream tracing): a node is fetched once for every ray of the stream that
-// reaches it, and each of those rays tests its eight boxes with the single-ray box test; the
-// children go on with the rays that enter them, in child order. Leaves test each ray with the
-// single-ray packet test; a ray leaves the stream at its first hit. So a ray finds a hit
-// exactly when the single-ray path does (not always the same one); rays with t_min < 0 or
-// invalid ones take the single-ray path. The node step loads the eight boxes once and gathers
-// the rays entering each child with vector ORs (stream_node): 1.16-1.18x the earlier form, which
-// called the single-ray node test per ray and scattered its hit bits in a scalar loop.
+// reaches it, its eight boxes are loaded once, and each of those rays tests them with the
+// single-ray box test against its own best hit so far; the rays entering each child are gathered
+// with vector ORs (stream_node; 1.16-1.18x an earlier form that called the single-ray node test
+// per ray and scattered its hit bits in a scalar loop). Leaves test each ray with the single-ray
+// packet test.
+//  * Any-hit: the children go on in child order; a ray leaves the stream at its first hit, so
+//    it finds a hit exactly when the single-ray path does (not always the same one).
+//  * Closest hit: the children go on nearest first by the smallest entry distance of their
+//    rays; every ray keeps its own best hit (ties to the lower id), so its closest hit is the
+//    single-ray one bit for bit (the minimum over a superset of the same genuine hits).
+// Rays with t_min < 0 or invalid ones take the single-ray path.
 
 constexpr int kStreamSize = 32;
 
 struct StreamEntry {
     std::uint32_t ref;
     std::uint32_t rays;
+    float dist; ///< closest hits: the smallest entry distance of its rays
 };
 
-/// The stream's rays, axis by axis, for the box test of one node against each of them.
+/// The stream's rays, axis by axis, for the box test of one node against each of them; t_max
+/// shrinks to a ray's best hit as the walk goes.
 struct StreamRays {
     alignas(32) float org[3][kStreamSize], inv_near[3][kStreamSize], inv_far[3][kStreamSize];
     alignas(32) float t_min[kStreamSize], t_max[kStreamSize];
@@ -386,16 +392,19 @@ struct StreamRays {
 
 /// Node `n`'s eight boxes against every ray in `m` (all of one octant, t_min >= 0) by the
 /// single-ray box test, operation for operation: lane c of the result holds the rays that enter
-/// child c.
+/// child c; with Dist, lane c of `dist` the smallest of their entry distances.
+template <bool Dist>
 inline __m256i stream_node(const Bvh8Node& n, const StreamRays& s, const int near_off[3],
-                           std::uint32_t m) {
+                           std::uint32_t m, __m256* dist) {
     const float* b = n.bounds;
     const __m256 bnx = _mm256_load_ps(b + near_off[0]), bfx = _mm256_load_ps(b + 8 - near_off[0]);
     const __m256 bny = _mm256_load_ps(b + 16 + near_off[1]),
                  bfy = _mm256_load_ps(b + 24 - near_off[1]);
     const __m256 bnz = _mm256_load_ps(b + 32 + near_off[2]),
                  bfz = _mm256_load_ps(b + 40 - near_off[2]);
+    const __m256 inf = _mm256_set1_ps(__builtin_inff());
     __m256i acc = _mm256_setzero_si256();
+    __m256 near = inf;
     do {
         const int i = __builtin_ctz(m);
         m &= m - 1;
@@ -417,22 +426,30 @@ inline __m256i stream_node(const Bvh8Node& n, const StreamRays& s, const int nea
                                             _mm256_broadcast_ss(&s.t_min[i]));
         const __m256 t_far = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz),
                                            _mm256_broadcast_ss(&s.t_max[i]));
-        const __m256i hit = _mm256_castps_si256(_mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ));
-        acc = _mm256_or_si256(acc,
-                              _mm256_and_si256(hit, _mm256_set1_epi32(static_cast<int>(1u << i))));
+        const __m256 hit = _mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ);
+        acc = _mm256_or_si256(acc, _mm256_and_si256(_mm256_castps_si256(hit),
+                                                    _mm256_set1_epi32(static_cast<int>(1u << i))));
+        if constexpr (Dist)
+            near = _mm256_min_ps(near, _mm256_blendv_ps(inf, t_near, hit));
     } while (m);
+    if constexpr (Dist)
+        *dist = near;
     return acc;
 }
 
-template <class Ops>
-void trace_stream_any(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
-                      int n) {
+/// The stream of rays[ids[0..n)] (one octant, n <= kStreamSize).
+template <class Ops, bool AnyHit>
+void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids, int n) {
     RayPre pre[kStreamSize];
     StreamRays s;
-    std::uint32_t live = 0, done = 0;
+    float best_u[kStreamSize], best_v[kStreamSize];
+    std::uint32_t best_prim[kStreamSize];
+    std::uint32_t live = 0, done = 0; // done: any-hit rays that have their hit
     for (int i = 0; i < n; ++i) {
         float r[8];
         __builtin_memcpy(r, &rays[ids[i]], sizeof r);
+        best_u[i] = best_v[i] = 0;
+        best_prim[i] = kInvalidPrim;
         if (setup_ray(r, pre[i])) {
             live |= 1u << i;
             for (int k = 0; k < 3; ++k) {
@@ -443,98 +460,146 @@ void trace_stream_any(const BvhView& bvh, const Ray* rays, Hit* hits, const std:
             s.t_min[i] = pre[i].t_min;
             s.t_max[i] = pre[i].t_max;
         }
-        const float miss[3] = {__builtin_inff(), 0, 0};
-        store_hit(&hits[ids[i]], miss, kInvalidPrim);
     }
-    if (!live)
-        return;
-    // One octant: the near planes are the same for every ray.
-    const int lead = __builtin_ctz(live);
-    const int near_off[3] = {pre[lead].near_off[0], pre[lead].near_off[1], pre[lead].near_off[2]};
-    StreamEntry stack[kStackSize];
-    int sp = 0;
-    stack[sp++] = {bvh.root, live};
-    while (sp > 0) {
-        std::uint32_t ref = stack[sp - 1].ref;
-        std::uint32_t m = stack[sp - 1].rays & ~done;
-        --sp;
-        if (!m)
-            continue;
-        // Descend without the stack while some child is entered.
-        while (!(ref & kLeafBit)) {
-            const Bvh8Node& node = bvh.nodes[ref];
-            alignas(32) std::uint32_t child_rays[8];
-            const __m256i acc = stream_node(node, s, near_off, m);
-            _mm256_store_si256(reinterpret_cast<__m256i*>(child_rays), acc);
-            unsigned any = 0xFFu & ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_castsi256_ps(
-                                       _mm256_cmpeq_epi32(acc, _mm256_setzero_si256()))));
-            if (!any) {
-                ref = kEmptyRef;
-                break;
-            }
-            int c = __builtin_ctz(any);
-            any &= any - 1;
-            while (any) { // the others wait on the stack, in child order
-                const int d = 31 - __builtin_clz(any);
-                any &= ~(1u << d);
-                stack[sp++] = {node.child[d].bits, child_rays[d]};
-                prefetch_ref(bvh, node.child[d].bits);
-            }
-            ref = node.child[c].bits;
-            m = child_rays[c];
-        }
-        if (ref == kEmptyRef)
-            continue;
-        const std::uint32_t first = ref & ((1u << 27) - 1);
-        const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
-        while (m) {
-            const int i = __builtin_ctz(m);
-            m &= m - 1;
-            const RayPre& r = pre[i];
-            const typename Ops::RayRegs g = Ops::setup(r);
-            for (std::uint32_t k = 0; k < count; ++k) {
-                const TriPacket4& pk = bvh.packets[first + k];
-                float t[4], u[4], v[4];
-                const unsigned hit = Ops::packet(pk, g, r, r.t_max, t, u, v);
-                if (hit) {
-                    const int l = __builtin_ctz(hit);
-                    const float tuv[3] = {t[l], u[l], v[l]};
-                    store_hit(&hits[ids[i]], tuv, pk.prim[l]);
-                    done |= 1u << i;
+    if (live) {
+        // One octant: the near planes are the same for every ray.
+        const int lead = __builtin_ctz(live);
+        const int near_off[3] = {pre[lead].near_off[0], pre[lead].near_off[1],
+                                 pre[lead].near_off[2]};
+        StreamEntry stack[kStackSize];
+        int sp = 0;
+        stack[sp++] = {bvh.root, live, 0.0f};
+        while (sp > 0) {
+            --sp;
+            std::uint32_t ref = stack[sp].ref;
+            std::uint32_t m = stack[sp].rays & ~done;
+            if (!m)
+                continue;
+            // Descend without the stack while some child is entered.
+            while (!(ref & kLeafBit)) {
+                const Bvh8Node& node = bvh.nodes[ref];
+                alignas(32) std::uint32_t child_rays[8];
+                alignas(32) float child_dist[8];
+                __m256 dist;
+                const __m256i acc = stream_node<!AnyHit>(node, s, near_off, m, &dist);
+                _mm256_store_si256(reinterpret_cast<__m256i*>(child_rays), acc);
+                unsigned any =
+                    0xFFu & ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_castsi256_ps(
+                                _mm256_cmpeq_epi32(acc, _mm256_setzero_si256()))));
+                if (!any) {
+                    ref = kEmptyRef;
                     break;
                 }
+                if constexpr (AnyHit) {
+                    const int c = __builtin_ctz(any);
+                    any &= any - 1;
+                    while (any) { // the others wait on the stack, in child order
+                        const int d = 31 - __builtin_clz(any);
+                        any &= ~(1u << d);
+                        stack[sp++] = {node.child[d].bits, child_rays[d], 0.0f};
+                        prefetch_ref(bvh, node.child[d].bits);
+                    }
+                    ref = node.child[c].bits;
+                    m = child_rays[c];
+                } else { // far to near on the stack (insertion sort), then the nearest goes on
+                    _mm256_store_ps(child_dist, dist);
+                    const int base = sp;
+                    while (any) {
+                        const int c = __builtin_ctz(any);
+                        any &= any - 1;
+                        const StreamEntry e{node.child[c].bits, child_rays[c], child_dist[c]};
+                        int j = sp++;
+                        while (j > base && stack[j - 1].dist < e.dist) {
+                            stack[j] = stack[j - 1];
+                            --j;
+                        }
+                        stack[j] = e;
+                    }
+                    --sp;
+                    ref = stack[sp].ref;
+                    m = stack[sp].rays;
+                    for (int k = sp - 1; k >= base; --k)
+                        prefetch_ref(bvh, stack[k].ref);
+                }
             }
+            if (ref == kEmptyRef)
+                continue;
+            const std::uint32_t first = ref & ((1u << 27) - 1);
+            const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+            while (m) {
+                const int i = __builtin_ctz(m);
+                m &= m - 1;
+                const RayPre& r = pre[i];
+                const typename Ops::RayRegs g = Ops::setup(r);
+                for (std::uint32_t k = 0; k < count; ++k) {
+                    const TriPacket4& pk = bvh.packets[first + k];
+                    float t[4], u[4], v[4];
+                    unsigned hit = Ops::packet(pk, g, r, s.t_max[i], t, u, v);
+                    if constexpr (AnyHit) {
+                        if (hit) {
+                            const int l = __builtin_ctz(hit);
+                            s.t_max[i] = t[l];
+                            best_u[i] = u[l];
+                            best_v[i] = v[l];
+                            best_prim[i] = pk.prim[l];
+                            done |= 1u << i;
+                            break;
+                        }
+                    } else {
+                        while (hit) {
+                            const int l = __builtin_ctz(hit);
+                            hit &= hit - 1;
+                            const std::uint32_t prim = pk.prim[l];
+                            if (t[l] < s.t_max[i] || (t[l] == s.t_max[i] && prim < best_prim[i])) {
+                                s.t_max[i] = t[l];
+                                best_u[i] = u[l];
+                                best_v[i] = v[l];
+                                best_prim[i] = prim;
+                            }
+                        }
+                    }
+                }
+            }
+            if (AnyHit && done == live)
+                break;
         }
-        if (done == live)
-            break;
+    }
+    for (int i = 0; i < n; ++i) {
+        const bool found = best_prim[i] != kInvalidPrim;
+        const float tuv[3] = {found ? s.t_max[i] : __builtin_inff(), best_u[i], best_v[i]};
+        store_hit(&hits[ids[i]], tuv, best_prim[i]);
     }
 }
 
-/// Any-hit queries for rays[ids[0..n)]: streams by octant for rays with t_min >= 0, the rest
-/// one by one.
+/// Queries for rays[ids[0..n)]: streams by octant for rays with t_min >= 0, the rest one by one.
 template <class Ops>
-void trace_any_streams(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
-                       std::size_t n) {
+void trace_streams(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
+                   std::size_t n, Query q) {
     std::uint32_t bucket[8][kStreamSize];
     int fill[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    auto flush = [&](int o) {
+        if (q == Query::AnyHit)
+            trace_stream<Ops, true>(bvh, rays, hits, bucket[o], fill[o]);
+        else
+            trace_stream<Ops, false>(bvh, rays, hits, bucket[o], fill[o]);
+        fill[o] = 0;
+    };
     for (std::size_t j = 0; j < n; ++j) {
         const std::uint32_t i = ids[j];
         const Ray& r = rays[i];
         if (!(r.t_min >= 0)) {
-            trace_range<Ops>(bvh, rays + i, hits + i, 1, Query::AnyHit);
+            trace_range<Ops>(bvh, rays + i, hits + i, 1, q);
             continue;
         }
         const int o = (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
                       (__builtin_signbit(r.dir.z) ? 4 : 0);
         bucket[o][fill[o]++] = i;
-        if (fill[o] == kStreamSize) {
-            trace_stream_any<Ops>(bvh, rays, hits, bucket[o], kStreamSize);
-            fill[o] = 0;
-        }
+        if (fill[o] == kStreamSize)
+            flush(o);
     }
     for (int o = 0; o < 8; ++o)
         if (fill[o])
-            trace_stream_any<Ops>(bvh, rays, hits, bucket[o], fill[o]);
+            flush(o);
 }
 
 /// Eight rays' closest hits as one packet when the rays are coherent; false, with nothing
@@ -577,11 +642,24 @@ bool trace_packet8_if_coherent(const BvhView& bvh, const Ray* rays, Hit* hits) {
     return true;
 }
 
-/// A batch. Closest hits: groups of 8 consecutive coherent rays go through trace_packet8, the
-/// rest through the single-ray walk. Any-hit: octant streams, a thousand rays at a time
-/// (1.1-1.6x the 8-ray packets on the benchmark's shadow rays, all but its smallest scene,
-/// where they are 10-15% slower; a beam limit like the AVX-512 path's did not find that case
-/// without losing elsewhere).
+/// True when the two rays' directions are within about 6 degrees of each other. A group of rays
+/// whose rays differ in octant or permutation but not in direction (camera rays where an axis
+/// of the image crosses zero) traces its closest hits faster ray by ray than in streams (6% on
+/// the bunny's primary rays), which pay off for directions that really differ (diffuse
+/// bounces: 1.1-1.5x).
+inline bool similar_directions(const Ray& a, const Ray& b) {
+    const float d = a.dir.x * b.dir.x + a.dir.y * b.dir.y + a.dir.z * b.dir.z;
+    const float aa = a.dir.x * a.dir.x + a.dir.y * a.dir.y + a.dir.z * a.dir.z;
+    const float bb = b.dir.x * b.dir.x + b.dir.y * b.dir.y + b.dir.z * b.dir.z;
+    return d > 0 && d * d >= 0.99f * aa * bb;
+}
+
+/// A batch: closest hits of groups of 8 consecutive coherent rays go through trace_packet8, of
+/// other groups with similar directions through single-ray walks; the other rays are gathered,
+/// a thousand at a time, into octant streams. (Any-hit rays all take
+/// streams: 1.1-1.6x the 8-ray packets on the benchmark's shadow rays, all but its smallest
+/// scene, where they are 10-15% slower; a beam limit like the AVX-512 path's did not find that
+/// case without losing elsewhere.)
 template <class Ops>
 void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                          Query q) {
@@ -589,20 +667,23 @@ void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::si
         trace_range<Ops>(bvh, rays, hits, count, q);
         return;
     }
-    if (q == Query::AnyHit) {
-        constexpr std::size_t kChunk = 1024;
-        std::uint32_t ids[kChunk];
-        for (std::size_t c = 0; c < count; c += kChunk) {
-            const std::size_t n = count - c < kChunk ? count - c : kChunk;
-            for (std::size_t j = 0; j < n; ++j)
-                ids[j] = static_cast<std::uint32_t>(j);
-            trace_any_streams<Ops>(bvh, rays + c, hits + c, ids, n);
-        }
-        return;
+    constexpr std::size_t kChunk = 1024;
+    std::uint32_t rest[kChunk];
+    for (std::size_t c = 0; c < count; c += kChunk) {
+        const std::size_t end = c + kChunk < count ? c + kChunk : count;
+        std::size_t n_rest = 0, i = c;
+        if (q == Query::Closest)
+            for (; i + 8 <= end; i += 8) {
+                if (trace_packet8_if_coherent<Ops>(bvh, rays + i, hits + i))
+                    continue;
+                if (similar_directions(rays[i], rays[i + 7]))
+                    trace_range<Ops>(bvh, rays + i, hits + i, 8, q);
+                else
+                    for (std::uint32_t l = 0; l < 8; ++l)
+                        rest[n_rest++] = static_cast<std::uint32_t>(i - c) + l;
+            }
+        for (; i < end; ++i)
+            rest[n_rest++] = static_cast<std::uint32_t>(i - c);
+        trace_streams<Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
     }
-    std::size_t i = 0;
-    for (; i + 8 <= count; i += 8)
-        if (!trace_packet8_if_coherent<Ops>(bvh, rays + i, hits + i))
-            trace_range<Ops>(bvh, rays + i, hits + i, 8, q);
-    trace_range<Ops>(bvh, rays + i, hits + i, count - i, q);
 }

@@ -530,7 +530,8 @@ namespace {
 TEST(Bvh, GroupedBatchesMatchSingleRaysAndTheOracle) {
     // Large coherent batches go through 16-ray groups on the AVX-512 path: frustum walks for
     // narrow beams (fine camera rays), packet walks that hand their last rays to single-ray
-    // walks for wide ones (coarse camera, shadow rays). Mixed into the groups: invalid rays,
+    // walks for wide ones (coarse camera, shadow rays); incoherent ones (diffuse bounces,
+    // random rays) through octant streams on both SIMD paths. Mixed in: invalid rays,
     // t_min < 0, finite segments, a zero direction. Every path must give the single-ray hits.
     TriangleMesh mesh = test::make_icosphere(4);
     test::append_mesh(mesh, test::make_random_triangles(7, 400));
@@ -544,6 +545,8 @@ TEST(Bvh, GroupedBatchesMatchSingleRaysAndTheOracle) {
         sets.push_back(make_primary_rays(cam));
         sets.push_back(make_secondary_rays(scene, sets.back(), RaySetKind::Shadow));
     }
+    sets.push_back(make_secondary_rays(scene, sets[2], RaySetKind::Diffuse));
+    sets.push_back(test::make_random_rays(8, 20000));
     { // From inside the sphere: every ray of every group hits.
         CameraDesc desc;
         desc.eye = {0.05f, 0.02f, 0.01f};
