@@ -196,8 +196,9 @@ struct PacketEntry {
     float dist;
 };
 
-void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8], float out_t[8],
-                   float out_u[8], float out_v[8], std::uint32_t out_prim[8]) {
+inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8],
+                          float out_t[8], float out_u[8], float out_v[8],
+                          std::uint32_t out_prim[8]) {
     alignas(32) float bt[8];
     for (int l = 0; l < 8; ++l) {
         bt[l] = t_max[l];
