@@ -572,15 +572,6 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
     }
 }
 
-/// Direction octant, dominant axis and the sign of t_min: rays with different keys cannot share
-/// a group.
-inline int coherence_key(const Ray& r) {
-    const float ax = abs_f(r.dir.x), ay = abs_f(r.dir.y), az = abs_f(r.dir.z);
-    const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-    return (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
-           (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
-}
-
 /// Writes a group's results to hits[0..16) (lanes without a hit, or without a valid ray: t =
 /// inf, u = v = 0, no prim) by a register transpose into four 4-hit stores.
 inline void store_hits16(const Best16& best, unsigned valid, Hit* hits) {

@@ -361,6 +361,15 @@ inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_ma
         out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
 }
 
+/// Direction octant, dominant axis and the sign of t_min: rays with different keys cannot share
+/// a packet or group (bits 0-2: the octant).
+inline int coherence_key(const Ray& r) {
+    const float ax = abs_f(r.dir.x), ay = abs_f(r.dir.y), az = abs_f(r.dir.z);
+    const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+    return (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
+           (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
+}
+
 // ---- ray streams -----------------------------------------------------------------------------
 // Incoherent rays of a batch, sorted by direction octant into streams of up to 32, walk the tree
 // together (Embree's stream tracing): a node is fetched once for every ray of the stream that
@@ -592,8 +601,7 @@ void trace_streams(const BvhView& bvh, const Ray* rays, Hit* hits, const std::ui
             trace_range<Ops>(bvh, rays + i, hits + i, 1, q);
             continue;
         }
-        const int o = (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
-                      (__builtin_signbit(r.dir.z) ? 4 : 0);
+        const int o = coherence_key(r) & 7; // the octant
         bucket[o][fill[o]++] = i;
         if (fill[o] == kStreamSize)
             flush(o);
@@ -609,17 +617,11 @@ template <class Ops>
 bool trace_packet8_if_coherent(const BvhView& bvh, const Ray* rays, Hit* hits) {
     // Cheap screen first (direction signs and dominant axis from the raw rays), so that
     // incoherent batches pay almost nothing for the packet path.
-    auto key = [](const Ray& r) {
-        const float ax = abs_f(r.dir.x), ay = abs_f(r.dir.y), az = abs_f(r.dir.z);
-        const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-        return (__builtin_signbit(r.dir.x) ? 1 : 0) | (__builtin_signbit(r.dir.y) ? 2 : 0) |
-               (__builtin_signbit(r.dir.z) ? 4 : 0) | (kz << 3) | (r.t_min >= 0 ? 0 : 64);
-    };
-    const int k0 = key(rays[0]);
+    const int k0 = coherence_key(rays[0]);
     if (k0 >= 64)
         return false;
     for (int l = 1; l < 8; ++l)
-        if (key(rays[l]) != k0)
+        if (coherence_key(rays[l]) != k0)
             return false;
     RayPre pre[8];
     for (int l = 0; l < 8; ++l) {
