@@ -7,6 +7,7 @@
 // inline functions for the same reason.
 //
 // Ops must provide:
+//   static bool prepare(const float ray[8], RayPre&);  setup_ray() or code giving the same bits
 //   struct RayRegs; static RayRegs setup(const RayPre&);
 //   template <bool Robust>
 //   static unsigned node(const Bvh8Node&, const RayRegs&, const RayPre&, float t_max, float
@@ -56,6 +57,22 @@ inline bool finite_f(float x) {
     return x - x == 0.0f;
 }
 
+/// The watertight test's permutation and shear, as WatertightRay<float>::make computes them.
+inline void set_shear(RayPre& p) {
+    const float ax = abs_f(p.dir[0]), ay = abs_f(p.dir[1]), az = abs_f(p.dir[2]);
+    p.kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+    p.kx = p.kz == 2 ? 0 : p.kz + 1;
+    p.ky = p.kx == 2 ? 0 : p.kx + 1;
+    if (p.dir[p.kz] < 0) {
+        const int k = p.kx;
+        p.kx = p.ky;
+        p.ky = k;
+    }
+    p.sx = p.dir[p.kx] / p.dir[p.kz];
+    p.sy = p.dir[p.ky] / p.dir[p.kz];
+    p.sz = 1.0f / p.dir[p.kz];
+}
+
 /// False for rays that must miss (see is_valid()).
 inline bool setup_ray(const float r[8], RayPre& p) {
     p.org[0] = r[0];
@@ -83,19 +100,7 @@ inline bool setup_ray(const float r[8], RayPre& p) {
         p.inv_far[k] = p.inv[k] * kSlackUp;
         p.near_off[k] = neg ? 8 : 0;
     }
-    // The watertight test's permutation and shear, as WatertightRay<float>::make computes them.
-    const float ax = abs_f(p.dir[0]), ay = abs_f(p.dir[1]), az = abs_f(p.dir[2]);
-    p.kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-    p.kx = p.kz == 2 ? 0 : p.kz + 1;
-    p.ky = p.kx == 2 ? 0 : p.kx + 1;
-    if (p.dir[p.kz] < 0) {
-        const int k = p.kx;
-        p.kx = p.ky;
-        p.ky = k;
-    }
-    p.sx = p.dir[p.kx] / p.dir[p.kz];
-    p.sy = p.dir[p.ky] / p.dir[p.kz];
-    p.sz = 1.0f / p.dir[p.kz];
+    set_shear(p);
     return true;
 }
 
@@ -171,7 +176,7 @@ struct Walker {
         best_t = __builtin_inff();
         best_u = best_v = 0;
         best_prim = kInvalidPrim;
-        if (bvh.root == kEmptyRef || !setup_ray(ray, pre))
+        if (bvh.root == kEmptyRef || !Ops::prepare(ray, pre))
             return false;
         regs = Ops::setup(pre);
         best_t = pre.t_max;
@@ -184,7 +189,7 @@ struct Walker {
     /// last few rays to single-ray walks). False when the ray must miss.
     bool resume(const float ray[8], std::uint32_t from, float t, float u, float v,
                 std::uint32_t prim) {
-        if (!setup_ray(ray, pre))
+        if (!Ops::prepare(ray, pre))
             return false;
         regs = Ops::setup(pre);
         best_t = t;

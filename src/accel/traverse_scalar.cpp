@@ -8,6 +8,7 @@ namespace {
 #include "traverse_impl.h"
 
 struct Ops {
+    static bool prepare(const float ray[8], RayPre& p) { return setup_ray(ray, p); }
     struct RayRegs {};
     static RayRegs setup(const RayPre&) { return {}; }
 

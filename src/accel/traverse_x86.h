@@ -2,7 +2,48 @@
 // Private: per-ray registers and the 4-wide watertight packet test, shared by the AVX2 and
 // AVX-512 traversal files. Included inside their anonymous namespace, after traverse_impl.h.
 
+/// setup_ray() in SSE registers: the same bits (the inverse directions are IEEE divisions and
+/// products lane by lane, the rest is copied or chosen exactly as there) in about 50 fewer
+/// instructions, which the single-ray API pays per ray (primary rays +2-7%, measured
+/// interleaved). Each 16-byte store also writes the first float of the next field, so the
+/// fields are written in order.
+inline bool setup_ray_sse(const float r[8], RayPre& p) {
+    static_assert(offsetof(RayPre, dir) == offsetof(RayPre, org) + 12 &&
+                  offsetof(RayPre, inv) == offsetof(RayPre, dir) + 12 &&
+                  offsetof(RayPre, inv_near) == offsetof(RayPre, inv) + 12 &&
+                  offsetof(RayPre, inv_far) == offsetof(RayPre, inv_near) + 12 &&
+                  offsetof(RayPre, near_off) == offsetof(RayPre, inv_far) + 12);
+    const __m128 o = _mm_loadu_ps(r);     // org, t_min
+    const __m128 d = _mm_loadu_ps(r + 4); // dir, t_max
+    const __m128 zero = _mm_setzero_ps();
+    const int finite = _mm_movemask_ps(
+        _mm_and_ps(_mm_cmpeq_ps(_mm_sub_ps(o, o), zero), _mm_cmpeq_ps(_mm_sub_ps(d, d), zero)));
+    const int null_dir = _mm_movemask_ps(_mm_cmpeq_ps(d, zero));
+    p.t_min = r[3];
+    p.t_max = r[7];
+    if ((finite & 7) != 7 || (null_dir & 7) == 7 || !(p.t_min <= p.t_max))
+        return false;
+    // |d| < 1e-30 becomes +-1e-30 with d's sign; near_off from the sign bits.
+    const __m128 sign = _mm_set1_ps(-0.0f), tiny = _mm_set1_ps(1e-30f);
+    const __m128 clamped = _mm_blendv_ps(d, _mm_or_ps(_mm_and_ps(d, sign), tiny),
+                                         _mm_cmplt_ps(_mm_andnot_ps(sign, d), tiny));
+    const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), clamped);
+    _mm_storeu_ps(p.org, o);
+    _mm_storeu_ps(p.dir, d);
+    _mm_storeu_ps(p.inv, inv);
+    _mm_storeu_ps(p.inv_near, _mm_mul_ps(inv, _mm_set1_ps(kSlackDown)));
+    _mm_storeu_ps(p.inv_far, _mm_mul_ps(inv, _mm_set1_ps(kSlackUp)));
+    const int neg = _mm_movemask_ps(d);
+    p.near_off[0] = (neg & 1) << 3;
+    p.near_off[1] = (neg & 2) << 2;
+    p.near_off[2] = (neg & 4) << 1;
+    set_shear(p);
+    return true;
+}
+
 struct X86PacketOps {
+    static bool prepare(const float ray[8], RayPre& p) { return setup_ray_sse(ray, p); }
+
     struct RayRegs {
         __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz,
             tmin8; // n, f: inverse directions for entries, exits

@@ -334,12 +334,56 @@ TEST(Bvh, AxisParallelRaysAndZeroDirectionComponents) {
                 if (axis == 0)
                     r.dir.y = -0.0f;
                 rays.push_back(r);
+                // Components below the 1e-30 clamp of the inverse (a subnormal among them),
+                // either sign: every path must clamp them alike.
+                for (float tiny : {1e-31f, -3e-35f, 1e-40f, -1e-40f}) {
+                    r.dir[(axis + 1) % 3] = tiny;
+                    r.dir[(axis + 2) % 3] = -tiny * 0.5f;
+                    rays.push_back(r);
+                }
             }
     for (SimdPath p : supported_paths()) {
         bvh.set_simd_path(p);
         for (std::size_t i = 0; i < rays.size(); ++i)
             expect_same_hit(bvh.intersect(rays[i]), oracle.intersect(rays[i]), i);
     }
+}
+
+TEST(Bvh, TinyDirectionComponentsFromABoxFace) {
+    // The origin lies on the leaf box's lower y face and the direction's y component is below
+    // the 1e-30 clamp of the inverse (where 1/d would overflow and 0 * inf be a NaN), subnormal
+    // or zero: the ray grazes just above (or below) the triangle's edge y = 0, and every path
+    // must agree with the oracle, one ray at a time and in batches.
+    TriangleMesh tri;
+    tri.vertices = {{2, 0, -1}, {2, 0, 1}, {2, 1, 0}};
+    tri.triangles = {{0, 1, 2}};
+    for (std::uint32_t k = 0; k < 40; ++k) { // far away, so the triangle gets a leaf of its own
+        const float x = 50.0f + float(k);
+        tri.vertices.insert(tri.vertices.end(), {{x, 5, -1}, {x, 5, 1}, {x, 6, 0}});
+        tri.triangles.push_back({3 * k + 3, 3 * k + 4, 3 * k + 5});
+    }
+    const BruteForce<WatertightKernel, float> oracle(tri);
+    Bvh bvh = Bvh::build(tri);
+    std::size_t hits = 0;
+    for (float tiny : {1e-40f, 1e-35f, 1e-31f, -1e-40f, -1e-31f, 0.0f}) {
+        Ray r;
+        r.org = {0, 0, 0.25f};
+        r.dir = {1, tiny, 0};
+        const Hit want = oracle.intersect(r);
+        hits += want.found();
+        for (SimdPath p : supported_paths()) {
+            bvh.set_simd_path(p);
+            expect_same_hit(bvh.intersect(r), want, 0);
+            EXPECT_EQ(bvh.occluded(r), want.found()) << to_string(p) << " " << tiny;
+            std::vector<Ray> batch(16, r);
+            std::vector<Hit> out(16);
+            bvh.intersect(batch, out);
+            for (const Hit& h : out)
+                expect_same_hit(h, want, 0);
+        }
+    }
+    EXPECT_GE(hits, 3u); // the upward ones hit
+    EXPECT_FALSE(bvh.root().is_leaf());
 }
 
 TEST(Bvh, WatertightThroughVerticesAndEdgesOfClosedMesh) {
