@@ -27,6 +27,7 @@ struct RayPre {
     int kx, ky, kz;
     float sx, sy, sz;
     float t_min, t_max;
+    std::ptrdiff_t off[3]; ///< byte offsets of axes kx, ky, kz in a TriPacket4 corner
 };
 
 /// Slack for the box test: the entry and exit distances are computed with at most three
@@ -71,6 +72,9 @@ inline void set_shear(RayPre& p) {
     p.sx = p.dir[p.kx] / p.dir[p.kz];
     p.sy = p.dir[p.ky] / p.dir[p.kz];
     p.sz = 1.0f / p.dir[p.kz];
+    p.off[0] = p.kx * std::ptrdiff_t(sizeof(float[4]));
+    p.off[1] = p.ky * std::ptrdiff_t(sizeof(float[4]));
+    p.off[2] = p.kz * std::ptrdiff_t(sizeof(float[4]));
 }
 
 /// False for rays that must miss (see is_valid()).

@@ -109,15 +109,21 @@ struct X86PacketOps {
     /// The watertight test on 4 lanes, operation for operation as in the scalar path.
     static unsigned packet(const TriPacket4& p, const RayRegs& g, const RayPre& r, float t_max,
                            float t[4], float u[4], float v[4]) {
-        const __m128 a_kx = _mm_sub_ps(_mm_load_ps(p.p[0][r.kx]), g.okx);
-        const __m128 a_ky = _mm_sub_ps(_mm_load_ps(p.p[0][r.ky]), g.oky);
-        const __m128 a_kz = _mm_sub_ps(_mm_load_ps(p.p[0][r.kz]), g.okz);
-        const __m128 b_kx = _mm_sub_ps(_mm_load_ps(p.p[1][r.kx]), g.okx);
-        const __m128 b_ky = _mm_sub_ps(_mm_load_ps(p.p[1][r.ky]), g.oky);
-        const __m128 b_kz = _mm_sub_ps(_mm_load_ps(p.p[1][r.kz]), g.okz);
-        const __m128 c_kx = _mm_sub_ps(_mm_load_ps(p.p[2][r.kx]), g.okx);
-        const __m128 c_ky = _mm_sub_ps(_mm_load_ps(p.p[2][r.ky]), g.oky);
-        const __m128 c_kz = _mm_sub_ps(_mm_load_ps(p.p[2][r.kz]), g.okz);
+        // p.p[corner][axis] through the ray's byte offsets (no index arithmetic per packet).
+        const char* base = reinterpret_cast<const char*>(p.p);
+        auto at = [base](std::ptrdiff_t off) {
+            return _mm_load_ps(reinterpret_cast<const float*>(base + off));
+        };
+        constexpr std::ptrdiff_t kCorner = sizeof p.p[0];
+        const __m128 a_kx = _mm_sub_ps(at(r.off[0]), g.okx);
+        const __m128 a_ky = _mm_sub_ps(at(r.off[1]), g.oky);
+        const __m128 a_kz = _mm_sub_ps(at(r.off[2]), g.okz);
+        const __m128 b_kx = _mm_sub_ps(at(kCorner + r.off[0]), g.okx);
+        const __m128 b_ky = _mm_sub_ps(at(kCorner + r.off[1]), g.oky);
+        const __m128 b_kz = _mm_sub_ps(at(kCorner + r.off[2]), g.okz);
+        const __m128 c_kx = _mm_sub_ps(at(2 * kCorner + r.off[0]), g.okx);
+        const __m128 c_ky = _mm_sub_ps(at(2 * kCorner + r.off[1]), g.oky);
+        const __m128 c_kz = _mm_sub_ps(at(2 * kCorner + r.off[2]), g.okz);
         const __m128 ax = _mm_sub_ps(a_kx, _mm_mul_ps(g.sx, a_kz));
         const __m128 ay = _mm_sub_ps(a_ky, _mm_mul_ps(g.sy, a_kz));
         const __m128 bx = _mm_sub_ps(b_kx, _mm_mul_ps(g.sx, b_kz));
