@@ -34,6 +34,9 @@ struct Options {
     BvhBuildConfig build;
     bool build_only = false; // time the builds only (more rounds), no ray sets
     bool tritrace_only = false;
+    /// Also time Embree's single rays in its robust mode (RTC_SCENE_FLAG_ROBUST: Pluecker
+    /// tests that do not leak through shared edges, like tritrace's watertight default).
+    bool embree_robust = false;
 };
 
 double median(std::vector<double> v) {
@@ -71,13 +74,15 @@ struct EmbreeScene {
     double build_ms = 0;
     std::size_t bytes = 0;
 
-    EmbreeScene(const TriangleMesh& mesh, unsigned threads) {
+    EmbreeScene(const TriangleMesh& mesh, unsigned threads, bool robust = false) {
         const std::string cfg = "threads=" + std::to_string(threads);
         device = rtcNewDevice(cfg.c_str());
         rtcSetDeviceMemoryMonitorFunction(device, embree_memory_monitor, nullptr);
         g_embree_bytes = 0;
         scene = rtcNewScene(device);
         rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
+        if (robust)
+            rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
         RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
         auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
                                                               RTC_FORMAT_FLOAT3, 3 * sizeof(float),
@@ -251,6 +256,8 @@ int main(int argc, char** argv) {
             opt.build_only = true;
         else if (a == "--tritrace-only")
             opt.tritrace_only = true;
+        else if (a == "--embree-robust")
+            opt.embree_robust = true;
         else if (a == "--leaf")
             opt.build.max_leaf_size = std::stoul(next());
         else if (a == "--traversal-cost")
@@ -271,7 +278,8 @@ int main(int argc, char** argv) {
         } else if (a == "-h" || a == "--help") {
             fmt::print(
                 "usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
-                "                      [--build-only] [--tritrace-only] [--leaf N] "
+                "                      [--build-only] [--tritrace-only] [--embree-robust] [--leaf "
+                "N] "
                 "[--traversal-cost C] "
                 "[--quality "
                 "fast|medium|high] SCENE...\n");
@@ -334,6 +342,10 @@ int main(int argc, char** argv) {
             continue;
         }
 
+        std::unique_ptr<EmbreeScene> robust;
+        if (opt.embree_robust && !opt.tritrace_only)
+            robust = std::make_unique<EmbreeScene>(*mesh, max_threads, true);
+
         // Ray sets from the same camera and light.
         const Scene scene(*mesh);
         const Camera camera(Camera::frame(mesh->bounds(), opt.width, opt.width));
@@ -359,6 +371,13 @@ int main(int argc, char** argv) {
                 embree_intersect1(em->scene, rays, et);
             const double dis = disagreement(hits, et, set.occlusion);
             nlohmann::json sj{{"rays", rays.size()}, {"disagreement", dis}};
+            if (robust) {
+                if (set.occlusion)
+                    embree_occluded1(robust->scene, rays, et);
+                else
+                    embree_intersect1(robust->scene, rays, et);
+                sj["disagreement_robust"] = disagreement(hits, et, set.occlusion);
+            }
             if (dis > 1e-3) {
                 fmt::print(stderr, "  {}: tritrace and Embree disagree on {:.4f}% of rays: FAIL\n",
                            set.name, 100 * dis);
@@ -370,7 +389,7 @@ int main(int argc, char** argv) {
                 };
                 nlohmann::json tj;
                 with_thread_limit(th, [&] {
-                    // The four variants take turns, one run each per round, so that a drift in
+                    // The variants take turns, one run each per round, so that a drift in
                     // machine speed (this VM's can reach 40% over minutes) hits all alike.
                     const bool coherent = std::string(set.name) == "primary";
                     std::vector<std::function<void()>> variants{
@@ -385,12 +404,20 @@ int main(int argc, char** argv) {
                             variants.push_back(
                                 [&] { embree_intersect16(em->scene, rays, et, coherent); });
                         }
+                        if (robust)
+                            variants.push_back([&] {
+                                if (set.occlusion)
+                                    embree_occluded1(robust->scene, rays, et);
+                                else
+                                    embree_intersect1(robust->scene, rays, et);
+                            });
                     }
                     const std::vector<double> ms = time_interleaved_ms(opt.repeat, variants);
                     tj["tritrace_single"] = mrays(ms[0]);
                     tj["tritrace_batch"] = mrays(ms[1]);
                     tj["embree_single"] = ms.size() > 2 ? mrays(ms[2]) : 0.0;
                     tj["embree_best"] = ms.size() > 3 ? mrays(ms[3]) : 0.0;
+                    tj["embree_single_robust"] = ms.size() > 4 ? mrays(ms[4]) : 0.0;
                     tj["embree_best_mode"] = opt.tritrace_only ? "skipped"
                                              : set.occlusion   ? "rtcOccluded1M"
                                              : coherent        ? "rtcIntersect16 coherent"
@@ -398,10 +425,11 @@ int main(int argc, char** argv) {
                 });
                 fmt::print(stderr,
                            "  {:8s} {}T: tritrace {:7.2f} single {:7.2f} batch | embree {:7.2f} "
-                           "single {:7.2f} best\n",
+                           "single {:7.2f} best {:7.2f} robust single\n",
                            set.name, th, tj["tritrace_single"].get<double>(),
                            tj["tritrace_batch"].get<double>(), tj["embree_single"].get<double>(),
-                           tj["embree_best"].get<double>());
+                           tj["embree_best"].get<double>(),
+                           tj["embree_single_robust"].get<double>());
                 sj["threads_" + std::to_string(th)] = tj;
             }
             rec[set.name] = sj;

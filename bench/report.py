@@ -23,9 +23,15 @@ def main(path):
     out = []
     for th in threads:
         out.append(f"### {th} thread{'s' if th > 1 else ''}: Mrays/s (tritrace single-ray API / batch API vs Embree)\n")
-        out.append("| scene | triangles | set | tritrace single | Embree `rtc*1` | ratio | tritrace batch | Embree best | mode | ratio |")
-        out.append("|---|---:|---|---:|---:|---:|---:|---:|---|---:|")
-        single_ratios, batch_ratios = [], []
+        robust = any(r[s][f"threads_{th}"].get("embree_single_robust", 0) > 0 for r in runs for s in sets)
+        head = "| scene | triangles | set | tritrace single | Embree `rtc*1` | ratio |"
+        rule = "|---|---:|---|---:|---:|---:|"
+        if robust:
+            head += " Embree robust `rtc*1` | ratio |"
+            rule += "---:|---:|"
+        out.append(head + " tritrace batch | Embree best | mode | ratio |")
+        out.append(rule + "---:|---:|---|---:|")
+        single_ratios, batch_ratios, robust_ratios = [], [], []
         for r in runs:
             for s in sets:
                 t = r[s][f"threads_{th}"]
@@ -33,12 +39,21 @@ def main(path):
                 rb = t["tritrace_batch"] / t["embree_best"]
                 single_ratios.append(rs)
                 batch_ratios.append(rb)
-                out.append(f"| {r['scene']} | {r['triangles']:,} | {s} | {t['tritrace_single']:.2f} | "
-                           f"{t['embree_single']:.2f} | {rs:.2f} | {t['tritrace_batch']:.2f} | "
-                           f"{t['embree_best']:.2f} | {t['embree_best_mode']} | {rb:.2f} |")
-        out.append(f"\nGeometric mean of the ratios: single-ray **{geomean(single_ratios):.2f}**, "
-                   f"batch vs Embree's best mode **{geomean(batch_ratios):.2f}**; "
-                   f"single-ray sets at or above Embree: {sum(x >= 1 for x in single_ratios)} of {len(single_ratios)}.\n")
+                row = (f"| {r['scene']} | {r['triangles']:,} | {s} | {t['tritrace_single']:.2f} | "
+                       f"{t['embree_single']:.2f} | {rs:.2f} |")
+                if robust:
+                    rr = t["tritrace_single"] / t["embree_single_robust"]
+                    robust_ratios.append(rr)
+                    row += f" {t['embree_single_robust']:.2f} | {rr:.2f} |"
+                out.append(row + f" {t['tritrace_batch']:.2f} | {t['embree_best']:.2f} | "
+                           f"{t['embree_best_mode']} | {rb:.2f} |")
+        line = (f"\nGeometric mean of the ratios: single-ray **{geomean(single_ratios):.2f}**, "
+                f"batch vs Embree's best mode **{geomean(batch_ratios):.2f}**; "
+                f"single-ray sets at or above Embree: {sum(x >= 1 for x in single_ratios)} of {len(single_ratios)}")
+        if robust:
+            line += (f"; single-ray vs Embree's robust (watertight) mode **{geomean(robust_ratios):.2f}**, "
+                     f"{sum(x >= 1 for x in robust_ratios)} of {len(robust_ratios)} at or above")
+        out.append(line + ".\n")
     out.append("### Build time (largest thread count) and memory\n")
     out.append("| scene | triangles | tritrace build ms | Embree build ms (MEDIUM) | ratio | tritrace bytes/tri | Embree bytes/tri | ratio |")
     out.append("|---|---:|---:|---:|---:|---:|---:|---:|")

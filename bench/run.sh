@@ -23,6 +23,6 @@ else
 fi
 mkdir -p bench/results
 stamp=$(date -u +%Y-%m-%d)
-./build/bench/compare_embree --threads 1,2 --repeat "$repeat" --json "bench/results/$stamp.json" "${scenes[@]}"
+./build/bench/compare_embree --threads 1,2 --repeat "$repeat" --embree-robust --json "bench/results/$stamp.json" "${scenes[@]}"
 python3 bench/report.py "bench/results/$stamp.json" > "bench/results/$stamp.md"
 echo "bench: wrote bench/results/$stamp.json and .md" >&2
