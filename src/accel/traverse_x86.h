@@ -4,7 +4,7 @@
 
 /// setup_ray() in SSE registers: the same bits (the inverse directions are IEEE divisions and
 /// products lane by lane, the rest is copied or chosen exactly as there) in about 50 fewer
-/// instructions, which the single-ray API pays per ray (primary rays +2-7%, measured
+/// instructions, which the single-ray API pays per ray (primary rays +5-8%, measured
 /// interleaved). Each 16-byte store also writes the first float of the next field, so the
 /// fields are written in order.
 inline bool setup_ray_sse(const float r[8], RayPre& p) {
