@@ -4,9 +4,9 @@
 
 /// setup_ray() in SSE registers: the same bits (the inverse directions are IEEE divisions and
 /// products lane by lane, the rest is copied or chosen exactly as there) in about 50 fewer
-/// instructions, which the single-ray API pays per ray (primary rays +5-8%, measured
-/// interleaved). Each 16-byte store also writes the first float of the next field, so the
-/// fields are written in order.
+/// instructions: the set-up of every single-ray walk, 8-ray packet and stream ray on the x86
+/// paths (single primary rays +5-8%, measured interleaved). Each 16-byte store also writes the
+/// first float of the next field, so the fields are written in order.
 inline bool setup_ray_sse(const float r[8], RayPre& p) {
     static_assert(offsetof(RayPre, dir) == offsetof(RayPre, org) + 12 &&
                   offsetof(RayPre, inv) == offsetof(RayPre, dir) + 12 &&
@@ -507,7 +507,7 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
         __builtin_memcpy(r, &rays[ids[i]], sizeof r);
         best_u[i] = best_v[i] = 0;
         best_prim[i] = kInvalidPrim;
-        if (setup_ray(r, pre[i])) {
+        if (setup_ray_sse(r, pre[i])) {
             live |= 1u << i;
             for (int k = 0; k < 3; ++k) {
                 s.org[k][i] = pre[i].org[k];
@@ -674,7 +674,7 @@ bool trace_packet8_if_coherent(const BvhView& bvh, const Ray* rays, Hit* hits) {
     for (int l = 0; l < 8; ++l) {
         float r[8];
         __builtin_memcpy(r, &rays[l], sizeof r);
-        if (!setup_ray(r, pre[l]))
+        if (!setup_ray_sse(r, pre[l]))
             return false;
     }
     Packet8 P;
