@@ -12,6 +12,74 @@ namespace {
 #include "traverse_x86.h"
 
 struct Ops : X86PacketOps {
+    /// Closest-hit walks' 3-8 children: as the AVX-512 file's push_all_but_nearest (see there),
+    /// with AVX2 blends instead of mask registers.
+    static std::uint32_t push_all_but_nearest(StackEntry* stack, int& sp, const Bvh8Node& node,
+                                              const float* dist, unsigned mask) {
+        static_assert(sizeof(StackEntry) == 8 && offsetof(StackEntry, dist) == 4);
+        static_assert(sizeof(NodeRef) == 4 && sizeof(node.child) == 32);
+        alignas(32) static constexpr std::int32_t kLane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+        alignas(32) static constexpr std::int32_t kBit[8] = {1, 2, 4, 8, 16, 32, 64, 128};
+        alignas(32) static constexpr std::int32_t kPerm6[8] = {0, 2, 1, 4, 3, 6, 5, 7};
+        static constexpr std::int32_t kKeep = 0x7FFFFFF8, kIdx = 7, kMax = 0x7FFFFFFF;
+        StackEntry* out = stack + sp;
+        std::uint32_t nearest;
+        __m256i d, a, b, y, i, z;
+        // One layer of compare-exchanges on the keys in `src` (partners by `perm` into y),
+        // into `dst`; `upper`: the lanes that are the upper of their pair and take the min.
+#define TT_LAYER(perm, upper, src, dst)                                                            \
+    perm "\n\t"                                                                                    \
+         "vpmaxsd %[y], %[" #src "], %[i]\n\t"                                                     \
+         "vpminsd %[y], %[" #src "], %[y]\n\t"                                                     \
+         "vpblendd $" #upper ", %[y], %[i], %[" #dst "]\n\t"
+        asm("vmovd %[mask], %x[i]\n\t"
+            "vpbroadcastd %x[i], %[i]\n\t"
+            "vpand %[bit], %[i], %[i]\n\t"
+            "vpcmpeqd %[bit], %[i], %[i]\n\t" // i: the lanes of the children entered
+            "vmovdqu %[dist], %[d]\n\t"
+            "vpbroadcastd %[keep], %[a]\n\t"
+            "vpand %[d], %[a], %[a]\n\t"
+            "vpor %[lane], %[a], %[a]\n\t"
+            "vpcmpeqd %[b], %[b], %[b]\n\t"
+            "vpblendvb %[i], %[a], %[b], %[b]\n\t" // b: the keys, -1 where not entered
+            // the nearest: the smallest key (INT_MAX where not entered)
+            "vpbroadcastd %[kmax], %[z]\n\t"
+            "vpblendvb %[i], %[a], %[z], %[z]\n\t"
+            "vpshufd $0x4E, %[z], %[y]\n\t"
+            "vpminsd %[y], %[z], %[z]\n\t"
+            "vpshufd $0xB1, %[z], %[y]\n\t"
+            "vpminsd %[y], %[z], %[z]\n\t"
+            "vpermq $0x4E, %[z], %[y]\n\t"
+            "vpminsd %[y], %[z], %[z]\n\t"
+            "vmovd %x[z], %[near]\n\t"
+            // the sort, as in the AVX-512 file
+            TT_LAYER("vpshufd $0xB1, %[b], %[y]", 0xAA, b, a)
+                TT_LAYER("vpshufd $0x4E, %[a], %[y]", 0xCC, a, b)
+                    TT_LAYER("vpshufd $0xD8, %[b], %[y]", 0x44, b, a)
+                        TT_LAYER("vpermq $0x4E, %[a], %[y]", 0xF0, a, b)
+                            TT_LAYER("vpermq $0xD8, %[b], %[y]", 0x30, b, a) TT_LAYER(
+                                "vmovdqa %[perm6], %[i]\n\tvpermd %[a], %[i], %[y]", 0x54, a, b)
+            // the entries {child ref, entry distance} in key order
+            "vpbroadcastd %[idx], %[i]\n\t"
+            "vpand %[b], %[i], %[i]\n\t"
+            "vpermd %[child], %[i], %[a]\n\t"
+            "vpermd %[d], %[i], %[y]\n\t"
+            "vpunpckldq %[y], %[a], %[b]\n\t"
+            "vpunpckhdq %[y], %[a], %[i]\n\t"
+            "vperm2i128 $0x20, %[i], %[b], %[y]\n\t"
+            "vmovdqu %[y], (%[p])\n\t"
+            "vperm2i128 $0x31, %[i], %[b], %[y]\n\t"
+            "vmovdqu %[y], 32(%[p])"
+            : "=m"(*reinterpret_cast<StackEntry(*)[8]>(out)), [d] "=&x"(d), [a] "=&x"(a),
+              [b] "=&x"(b), [y] "=&x"(y), [i] "=&x"(i), [z] "=&x"(z), [near] "=&r"(nearest)
+            : [dist] "m"(*reinterpret_cast<const float(*)[8]>(dist)), [child] "m"(node.child),
+              [keep] "m"(kKeep), [idx] "m"(kIdx), [kmax] "m"(kMax), [lane] "m"(kLane),
+              [bit] "m"(kBit), [perm6] "m"(kPerm6), [mask] "r"(mask), [p] "r"(out));
+#undef TT_LAYER
+        sp += __builtin_popcount(mask) - 1;
+        return node.child[nearest & 7].bits;
+    }
+
     template <bool Robust>
     static unsigned node(const Bvh8Node& n, const RayRegs& g, const RayPre& r, float t_max,
                          float dist[8]) {

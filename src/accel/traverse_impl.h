@@ -17,6 +17,13 @@
 //                          float t[4], float u[4], float v[4]);
 //       bit l set when lane l is hit with t in [t_min, t_max]; t, u, v per lane, computed with
 //       exactly the operations of WatertightKernel<float> (docs/architecture.md).
+// and may provide
+//   static std::uint32_t push_all_but_nearest(StackEntry* stack, int& sp, const Bvh8Node&,
+//                                          const float dist[8], unsigned mask);
+//       for closest-hit walks, the children in `mask` (at least 3): pushes all but the nearest
+//       far to near and returns the nearest one's ref (default: push_far_to_near, then a pop).
+//       The order among equal distances may differ: a closest hit does not depend on the order
+//       of the walk (boxes are culled with <=, ties between hits go to the lower id).
 
 struct RayPre {
     float org[3];
@@ -225,8 +232,10 @@ struct Walker {
     }
 
     /// Processes `ref`; returns false when the walk is over.
+    /// `g` is a copy of `regs` held outside the Walker: GCC then keeps the ray's vector
+    /// constants in registers across the walk, as the walk's stores into `stack` cannot alias it.
     template <bool AnyHit, bool Count, bool Robust>
-    bool step(const BvhView& bvh, WorkCounts* counts) {
+    bool step(const BvhView& bvh, WorkCounts* counts, const typename Ops::RayRegs& g) {
         if (ref & kLeafBit) {
             const std::uint32_t first = ref & ((1u << 27) - 1);
             const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
@@ -235,7 +244,7 @@ struct Walker {
                 if constexpr (Count)
                     ++counts->packets;
                 float t[4], u[4], v[4];
-                unsigned m = Ops::packet(pk, regs, pre, best_t, t, u, v);
+                unsigned m = Ops::packet(pk, g, pre, best_t, t, u, v);
                 while (m) {
                     const int l = __builtin_ctz(m);
                     m &= m - 1;
@@ -256,7 +265,7 @@ struct Walker {
         if constexpr (Count)
             ++counts->nodes;
         float dist[8];
-        unsigned m = Ops::template node<Robust>(node, regs, pre, best_t, dist);
+        unsigned m = Ops::template node<Robust>(node, g, pre, best_t, dist);
         if (!m)
             return pop();
         const int first = __builtin_ctz(m);
@@ -283,6 +292,13 @@ struct Walker {
                 ref = node.child[near].bits;
                 return true;
             }
+            if constexpr (requires { Ops::push_all_but_nearest(stack, sp, node, dist, m); }) {
+                m |= (1u << first) | (1u << second);
+                ref = Ops::push_all_but_nearest(stack, sp, node, dist, m);
+                for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
+                    prefetch_ref(bvh, stack[k].ref);
+                return true;
+            }
             m |= 1u << second;
             push_far_to_near(stack, sp, node, dist, first, m);
         }
@@ -298,11 +314,12 @@ void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::ui
                WorkCounts* counts = nullptr) {
     Walker<Ops> w;
     if (w.start(bvh, ray)) {
+        const typename Ops::RayRegs regs = w.regs;
         if (w.pre.t_min >= 0) {
-            while (w.template step<AnyHit, Count, false>(bvh, counts)) {
+            while (w.template step<AnyHit, Count, false>(bvh, counts, regs)) {
             }
         } else {
-            while (w.template step<AnyHit, Count, true>(bvh, counts)) {
+            while (w.template step<AnyHit, Count, true>(bvh, counts, regs)) {
             }
         }
     }

@@ -386,6 +386,53 @@ TEST(Bvh, TinyDirectionComponentsFromABoxFace) {
     EXPECT_FALSE(bvh.root().is_leaf());
 }
 
+TEST(Bvh, ClosestHitsDoNotDependOnTheOrderOfManyEnteredChildren) {
+    // A dense soup of large triangles, half of them repeated (equal boxes, equal distances,
+    // equal t): most nodes have 3-8 children that a ray enters, which the AVX-512 single-ray
+    // walk orders with a sorting network, the others by an insertion sort. Rays start
+    // outside, inside the boxes (entry distance t_min for many children at once) and with
+    // t_min -0, < 0 (the robust walk) and > 0; every path must give the scalar path's hits,
+    // which the oracle checks.
+    TriangleMesh mesh;
+    std::mt19937_64 rng(77);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    for (int i = 0; i < 1500; ++i) {
+        const Vec3 c{u(rng), u(rng), u(rng)};
+        const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+        for (int k = 0; k < 3; ++k)
+            mesh.vertices.push_back(c + Vec3{0.6f * u(rng), 0.6f * u(rng), 0.6f * u(rng)});
+        mesh.triangles.push_back({base, base + 1, base + 2});
+        if (i % 2 == 0)
+            mesh.triangles.push_back({base, base + 1, base + 2});
+    }
+    std::vector<Ray> rays = test::make_random_rays(78, 3000);
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        if (i % 3 == 0) // from inside the soup
+            rays[i].org = rays[i].org * 0.2f;
+        const float t_mins[5] = {0.0f, -0.0f, -1.0f, 0.25f, -1e-3f};
+        rays[i].t_min = t_mins[i % 5];
+    }
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    for (std::size_t leaf : {1, 4}) {
+        BvhBuildConfig cfg;
+        cfg.max_leaf_size = leaf;
+        Bvh bvh = Bvh::build(mesh, cfg);
+        bvh.set_simd_path(SimdPath::Scalar);
+        std::vector<Hit> want(rays.size());
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            want[i] = bvh.intersect(rays[i]);
+            if (i % 7 == 0)
+                expect_same_hit(want[i], oracle.intersect(rays[i]), i);
+        }
+        for (SimdPath path : supported_paths()) {
+            SCOPED_TRACE(std::string(to_string(path)) + " leaf " + std::to_string(leaf));
+            bvh.set_simd_path(path);
+            for (std::size_t i = 0; i < rays.size(); ++i)
+                expect_same_hit(bvh.intersect(rays[i]), want[i], i);
+        }
+    }
+}
+
 TEST(Bvh, WatertightThroughVerticesAndEdgesOfClosedMesh) {
     const TriangleMesh sphere = test::make_icosphere(4);
     Bvh bvh = Bvh::build(sphere);
