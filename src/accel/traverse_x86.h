@@ -136,6 +136,11 @@ struct X86PacketOps {
         const __m128 zero = _mm_setzero_ps();
         const __m128 any_zero = _mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(U, zero), _mm_cmpeq_ps(V, zero)),
                                           _mm_cmpeq_ps(W, zero));
+        // Lanes where the edge functions are not all of one sign (the ray passes outside).
+        // Only the sign bits count (movemask): with no zero among them, they are the signs
+        // of U, V and W, which makes this 3 operations; NaN lanes (unused ones) fail the t
+        // test below either way.
+        __m128 outside;
         if (const int zm = _mm_movemask_ps(any_zero)) {
             // Rare: an edge function is exactly 0 in float. Redo those lanes in double.
             alignas(16) float axs[4], ays[4], bxs[4], bys[4], cxs[4], cys[4], us[4], vs[4], ws[4];
@@ -155,13 +160,17 @@ struct X86PacketOps {
             U = _mm_load_ps(us);
             V = _mm_load_ps(vs);
             W = _mm_load_ps(ws);
+
+            const __m128 neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(U, zero), _mm_cmplt_ps(V, zero)),
+                                         _mm_cmplt_ps(W, zero));
+            const __m128 pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(U, zero), _mm_cmpgt_ps(V, zero)),
+                                         _mm_cmpgt_ps(W, zero));
+            outside = _mm_and_ps(neg, pos);
+        } else {
+            outside = _mm_or_ps(_mm_xor_ps(U, V), _mm_xor_ps(U, W));
         }
-        const __m128 neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(U, zero), _mm_cmplt_ps(V, zero)),
-                                     _mm_cmplt_ps(W, zero));
-        const __m128 pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(U, zero), _mm_cmpgt_ps(V, zero)),
-                                     _mm_cmpgt_ps(W, zero));
         // Most packets fail here: skip the division when no lane is inside all three edges.
-        if (_mm_movemask_ps(_mm_and_ps(neg, pos)) == 0xF)
+        if (_mm_movemask_ps(outside) == 0xF)
             return 0;
         const __m128 det = _mm_add_ps(_mm_add_ps(U, V), W);
         const __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(U, _mm_mul_ps(g.sz, a_kz)),
@@ -169,7 +178,7 @@ struct X86PacketOps {
                                     _mm_mul_ps(W, _mm_mul_ps(g.sz, c_kz)));
         const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), det);
         const __m128 tt = _mm_mul_ps(T, inv);
-        __m128 ok = _mm_andnot_ps(_mm_and_ps(neg, pos), _mm_cmpneq_ps(det, zero));
+        __m128 ok = _mm_andnot_ps(outside, _mm_cmpneq_ps(det, zero));
         ok = _mm_and_ps(
             ok, _mm_and_ps(_mm_cmpge_ps(tt, g.tmin4), _mm_cmple_ps(tt, _mm_set1_ps(t_max))));
         const unsigned mask = static_cast<unsigned>(_mm_movemask_ps(ok));
