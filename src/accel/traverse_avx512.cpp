@@ -21,48 +21,74 @@ namespace {
 #include "traverse_impl.h"
 #include "traverse_x86.h"
 
+// The keys of a node's entered children, for push_all_but_nearest() and order_far_to_near()
+// below (asm text shared by both): TT_KEYS makes them, the entry distances' bits, sign
+// cleared, with the child index in their 3 low bits (as ints they order as the distances, bar
+// the 3 bits and -0 = +0; the robust walk's negative distances are only misordered, which
+// costs time, not hits): %[a] holds them, %[b] the same with -1 for the other lanes, %[d] the
+// distances' bits (in: %[dist], 8 floats, and %[m], the children). TT_SORT sorts %[b] far to
+// near (descending) by Batcher's odd-even merge network of 8 in one register, using %[a],
+// %[y], %[i] and %[kt]: each layer compares lane pairs (partners by a shuffle into %[y]) and
+// gives the upper lane of each pair the smaller key. Pairs: (0,1)(2,3)(4,5)(6,7);
+// (0,2)(1,3)(4,6)(5,7); (1,2)(5,6); (0,4)(1,5)(2,6)(3,7); (2,4)(3,5); (1,2)(3,4)(5,6).
+// clang-format off
+#define TT_LAYER(perm, n, src, dst)                                                                \
+    perm "\n\t"                                                                                    \
+    "kmovw 2*" #n "+%[upper], %[kt]\n\t"                                                           \
+    "vpmaxsd %[y], %[" #src "], %[" #dst "]\n\t"                                                   \
+    "vpminsd %[y], %[" #src "], %[" #dst "]%{%[kt]%}\n\t"
+#define TT_KEYS                                                                                    \
+    "vmovdqu32 %[dist], %[d]\n\t"                                                                  \
+    "vpandd %[keep]%{1to8%}, %[d], %[a]\n\t"                                                       \
+    "vpord %[lane], %[a], %[a]\n\t"                                                                \
+    "vpternlogd $0xFF, %[b], %[b], %[b]\n\t"                                                       \
+    "vmovdqa32 %[a], %[b]%{%[m]%}\n\t"
+#define TT_SORT                                                                                    \
+    TT_LAYER("vpshufd $0xB1, %[b], %[y]", 0, b, a)                                                 \
+    TT_LAYER("vpshufd $0x4E, %[a], %[y]", 1, a, b)                                                 \
+    TT_LAYER("vpshufd $0xD8, %[b], %[y]", 2, b, a)                                                 \
+    TT_LAYER("vpermq $0x4E, %[a], %[y]", 3, a, b)                                                  \
+    TT_LAYER("vpermq $0xD8, %[b], %[y]", 4, b, a)                                                  \
+    TT_LAYER("vmovdqa32 %[perm6], %[i]\n\tvpermd %[a], %[i], %[y]", 5, a, b)
+// clang-format on
+
+/// The constants TT_KEYS and TT_SORT read, as asm memory operands (not registers: the walks
+/// need theirs).
+struct SortConstants {
+    alignas(32) static constexpr std::int32_t lane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+    alignas(32) static constexpr std::int32_t perm6[8] = {0, 2, 1, 4, 3, 6, 5, 7};
+    static constexpr std::uint16_t upper[6] = {0xAA, 0xCC, 0x44, 0xF0, 0x30, 0x54};
+    static constexpr std::int32_t keep = 0x7FFFFFF8, idx = 7, max = 0x7FFFFFFF;
+};
+#define TT_SORT_INPUTS                                                                             \
+    [keep] "m"(SortConstants::keep), [idx] "m"(SortConstants::idx),                                \
+        [lane] "m"(SortConstants::lane), [perm6] "m"(SortConstants::perm6),                        \
+        [upper] "m"(SortConstants::upper)
+
 /// The single-ray tests, for single rays and the rays a packet walk hands to single-ray walks:
 /// the same as the AVX2 file's.
 struct Ops : X86PacketOps {
     /// Closest-hit walks' 3-8 children (bits of `mask`): pushes all but the nearest far to near
-    /// and returns the nearest one's ref (traverse_impl.h), without a branch: the keys are the
-    /// entry distances' bits, sign cleared, with the child index in their 3 low bits (as ints
-    /// they order as the distances, bar the 3 bits and -0 = +0; the robust walk's negative
-    /// distances are only misordered, which costs time, not hits), -1 for the other lanes;
-    /// Batcher's odd-even merge network sorts the 8 keys in one register, descending, beside
-    /// a min-reduction that finds the nearest, so the next node's load need not wait for the
-    /// sort. Eight entries are written, of which the first popcount(mask) - 1 count.
-    /// (Soup rays +19-21%, diffuse bounces +3-9%, primary rays -1..+8% over the insertion sort,
-    /// measured interleaved on the single-ray walk; any-hit walks push unsorted.)
+    /// and returns the nearest one's ref (traverse_impl.h), without a branch: the keys sorted
+    /// by TT_SORT beside a min-reduction that finds the nearest, so the next node's
+    /// load need not wait for the sort. Eight entries are written, of which the first
+    /// popcount(mask) - 1 count. (Soup rays +19-21%, diffuse bounces +3-9%, primary rays
+    /// -1..+8% over the insertion sort, measured interleaved on the single-ray walk; any-hit
+    /// walks push unsorted, which measured faster than any vector push.)
     /// Inline asm, not intrinsics: written with intrinsics (the same instructions) the sort
     /// made GCC 12 keep the walk's ray constants in memory (primary rays -5..-12%).
     static std::uint32_t push_all_but_nearest(StackEntry* stack, int& sp, const Bvh8Node& node,
                                               const float* dist, unsigned mask) {
         static_assert(sizeof(StackEntry) == 8 && offsetof(StackEntry, dist) == 4);
         static_assert(sizeof(NodeRef) == 4 && sizeof(node.child) == 32);
-        alignas(32) static constexpr std::int32_t kLane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
-        alignas(32) static constexpr std::int32_t kPerm6[8] = {0, 2, 1, 4, 3, 6, 5, 7};
-        // Per layer, the lanes that are the upper (j) of their pair (i, j) and take the min.
-        static constexpr std::uint16_t kUpper[6] = {0xAA, 0xCC, 0x44, 0xF0, 0x30, 0x54};
-        static constexpr std::int32_t kKeep = 0x7FFFFFF8, kIdx = 7, kMax = 0x7FFFFFFF;
         StackEntry* out = stack + sp;
         const __mmask16 m = static_cast<__mmask16>(mask);
         std::uint32_t nearest;
         __mmask16 kt;
         __m256i d, a, b, y, i, z;
-        // One layer of compare-exchanges on the keys in `src` (partners by `perm` into y),
-        // into `dst`.
-#define TT_LAYER(perm, n, src, dst)                                                                \
-    perm "\n\t"                                                                                    \
-         "kmovw 2*" #n "+%[upper], %[kt]\n\t"                                                      \
-         "vpmaxsd %[y], %[" #src "], %[" #dst "]\n\t"                                              \
-         "vpminsd %[y], %[" #src "], %[" #dst "]%{%[kt]%}\n\t"
-        asm("vmovdqu32 %[dist], %[d]\n\t"
-            "vpandd %[keep]%{1to8%}, %[d], %[a]\n\t"
-            "vpord %[lane], %[a], %[a]\n\t"
-            "vpternlogd $0xFF, %[b], %[b], %[b]\n\t"
-            "vmovdqa32 %[a], %[b]%{%[m]%}\n\t" // b: the keys, -1 where no child is entered
-            // the nearest: the smallest key (INT_MAX where no child is entered)
+        // clang-format off
+        asm(TT_KEYS
+            // the nearest: the smallest key (INT_MAX where no child is entered), beside the sort
             "vpbroadcastd %[kmax], %[z]\n\t"
             "vmovdqa32 %[a], %[z]%{%[m]%}\n\t"
             "vpshufd $0x4E, %[z], %[y]\n\t"
@@ -72,13 +98,7 @@ struct Ops : X86PacketOps {
             "vpermq $0x4E, %[z], %[y]\n\t"
             "vpminsd %[y], %[z], %[z]\n\t"
             "vmovd %x[z], %[near]\n\t"
-            // the sort: pairs (0,1)(2,3)(4,5)(6,7); (0,2)(1,3)(4,6)(5,7); (1,2)(5,6);
-            // (0,4)(1,5)(2,6)(3,7); (2,4)(3,5); (1,2)(3,4)(5,6)
-            TT_LAYER("vpshufd $0xB1, %[b], %[y]", 0, b, a) TT_LAYER(
-                "vpshufd $0x4E, %[a], %[y]", 1, a, b) TT_LAYER("vpshufd $0xD8, %[b], %[y]", 2, b, a)
-                TT_LAYER("vpermq $0x4E, %[a], %[y]", 3, a, b)
-                    TT_LAYER("vpermq $0xD8, %[b], %[y]", 4, b, a)
-                        TT_LAYER("vmovdqa32 %[perm6], %[i]\n\tvpermd %[a], %[i], %[y]", 5, a, b)
+            TT_SORT
             // the entries {child ref, entry distance} in key order
             "vpandd %[idx]%{1to8%}, %[b], %[i]\n\t"
             "vpermd %[child], %[i], %[a]\n\t"
@@ -93,11 +113,29 @@ struct Ops : X86PacketOps {
               [b] "=&v"(b), [y] "=&v"(y), [i] "=&v"(i), [z] "=&v"(z), [kt] "=&Yk"(kt),
               [near] "=&r"(nearest)
             : [dist] "m"(*reinterpret_cast<const float(*)[8]>(dist)), [child] "m"(node.child),
-              [keep] "m"(kKeep), [idx] "m"(kIdx), [kmax] "m"(kMax), [lane] "m"(kLane),
-              [perm6] "m"(kPerm6), [upper] "m"(kUpper), [m] "Yk"(m), [p] "r"(out));
-#undef TT_LAYER
+              [m] "Yk"(m), [p] "r"(out), [kmax] "m"(SortConstants::max), TT_SORT_INPUTS);
+        // clang-format on
         sp += __builtin_popcount(mask) - 1;
         return node.child[nearest & 7].bits;
+    }
+
+    /// Closest-hit streams' children (bits of `mask`, at least 3 there): their indices far to
+    /// near in order[0, popcount(mask)), by TT_SORT. (Diffuse batches +1..12% over the
+    /// insertion sort: the 110K engine +9%, sphereflake +8%, soup +12%; for 2 children too,
+    /// three scenes lost 3-4%.)
+    static void order_far_to_near(const float* dist, unsigned mask, std::uint32_t order[8]) {
+        const __mmask16 m = static_cast<__mmask16>(mask);
+        __mmask16 kt;
+        __m256i d, a, b, y, i;
+        // clang-format off
+        asm(TT_KEYS TT_SORT
+            "vpandd %[idx]%{1to8%}, %[b], %[i]\n\t"
+            "vmovdqu32 %[i], %[out]"
+            : [out] "=m"(*reinterpret_cast<std::uint32_t(*)[8]>(order)), [d] "=&v"(d),
+              [a] "=&v"(a), [b] "=&v"(b), [y] "=&v"(y), [i] "=&v"(i), [kt] "=&Yk"(kt)
+            : [dist] "m"(*reinterpret_cast<const float(*)[8]>(dist)), [m] "Yk"(m),
+              TT_SORT_INPUTS);
+        // clang-format on
     }
 
     template <bool Robust>

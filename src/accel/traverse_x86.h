@@ -567,10 +567,24 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
                     }
                     ref = node.child[c].bits;
                     m = child_rays[c];
-                } else { // far to near on the stack (insertion sort), then the nearest goes on
+                } else { // far to near on the stack, then the nearest goes on
                     _mm256_store_ps(child_dist, dist);
                     const int base = sp;
-                    while (any) {
+                    if constexpr (requires(std::uint32_t * o) {
+                                      Ops::order_far_to_near(child_dist, any, o);
+                                  }) {
+                        if (__builtin_popcount(any) >= 3) {
+                            alignas(32) std::uint32_t order[8];
+                            Ops::order_far_to_near(child_dist, any, order);
+                            const int entered = __builtin_popcount(any);
+                            for (int j = 0; j < entered; ++j) {
+                                const std::uint32_t c = order[j];
+                                stack[sp++] = {node.child[c].bits, child_rays[c], child_dist[c]};
+                            }
+                            any = 0;
+                        }
+                    }
+                    while (any) { // insertion sort
                         const int c = __builtin_ctz(any);
                         any &= any - 1;
                         const StreamEntry e{node.child[c].bits, child_rays[c], child_dist[c]};
