@@ -274,13 +274,17 @@ struct Walker {
             ref = node.child[first].bits;
             return true;
         }
-        if constexpr (AnyHit) {
+        if constexpr (AnyHit) { // in child order; the last goes on without the stack
             stack[sp++] = {node.child[first].bits, dist[first]};
-            while (m) {
+            while (m & (m - 1)) {
                 const int i = __builtin_ctz(m);
                 m &= m - 1;
                 stack[sp++] = {node.child[i].bits, dist[i]};
             }
+            ref = node.child[__builtin_ctz(m)].bits;
+            for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
+                prefetch_ref(bvh, stack[k].ref);
+            return true;
         } else {
             const int second = __builtin_ctz(m);
             m &= m - 1;
