@@ -219,11 +219,14 @@ struct Walker {
         out_prim = best_prim;
     }
 
-    /// Pops the next entry that can still hold a closer hit; false when there is none.
+    /// Pops the next entry that can still hold a closer hit; false when there is none. (Any-hit
+    /// walks end at their first hit, so until then every entry can hold one: no test, and they
+    /// push no distances.)
+    template <bool AnyHit>
     bool pop() {
         while (sp > 0) {
             const StackEntry& e = stack[--sp];
-            if (e.dist <= best_t) {
+            if (AnyHit || e.dist <= best_t) {
                 ref = e.ref;
                 return true;
             }
@@ -259,7 +262,7 @@ struct Walker {
                     }
                 }
             }
-            return pop();
+            return pop<AnyHit>();
         }
         const Bvh8Node& node = bvh.nodes[ref];
         if constexpr (Count)
@@ -267,7 +270,7 @@ struct Walker {
         float dist[8];
         unsigned m = Ops::template node<Robust>(node, g, pre, best_t, dist);
         if (!m)
-            return pop();
+            return pop<AnyHit>();
         const int first = __builtin_ctz(m);
         m &= m - 1;
         if (!m) { // one child: descend without touching the stack
@@ -275,11 +278,11 @@ struct Walker {
             return true;
         }
         if constexpr (AnyHit) { // in child order; the last goes on without the stack
-            stack[sp++] = {node.child[first].bits, dist[first]};
+            stack[sp++] = {node.child[first].bits, 0.0f};
             while (m & (m - 1)) {
                 const int i = __builtin_ctz(m);
                 m &= m - 1;
-                stack[sp++] = {node.child[i].bits, dist[i]};
+                stack[sp++] = {node.child[i].bits, 0.0f};
             }
             ref = node.child[__builtin_ctz(m)].bits;
             for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
