@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <bit>
 #include <cstring>
+#include <limits>
 
 namespace tritrace {
 
@@ -105,11 +106,25 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
     if (!(out.root_.empty() || out.root_.is_leaf() || out.root_.node() < h.node_count) ||
         (out.root_.is_leaf() && !valid_ref(out.root_, 0)))
         return Error{path, 0, 0, "BVH file has a bad root"};
+    // An empty slot needs the empty box (lo = +inf, hi = -inf, as the builder writes it), which
+    // no ray enters: a ray entering it would follow the empty reference.
+    auto empty_box = [](const Bvh8Node& n, int i) {
+        for (int axis = 0; axis < 3; ++axis)
+            if (!(n.lo(axis, i) == std::numeric_limits<float>::infinity() &&
+                  n.hi(axis, i) == -std::numeric_limits<float>::infinity()))
+                return false;
+        return true;
+    };
     for (std::size_t i = 0; i < out.nodes_.size(); ++i)
-        for (const NodeRef& c : out.nodes_[i].child)
+        for (int k = 0; k < 8; ++k) {
+            const NodeRef& c = out.nodes_[i].child[k];
             if (!valid_ref(c, i))
                 return Error{path, 0, 0,
                              "BVH file has a bad child reference in node " + std::to_string(i)};
+            if (c.empty() && !empty_box(out.nodes_[i], k))
+                return Error{path, 0, 0,
+                             "BVH file has a box for an empty child in node " + std::to_string(i)};
+        }
     // The traversal stack holds 7 entries per level; the builder keeps trees far shallower.
     std::vector<std::uint16_t> depth(out.nodes_.size(), 0);
     for (std::size_t i = 0; i < out.nodes_.size(); ++i)

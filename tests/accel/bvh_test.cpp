@@ -498,6 +498,15 @@ TEST(Bvh, SaveAndLoadRoundTripAndRejectOtherMeshes) {
     ref[child0 + 3] = 0x00;
     ASSERT_TRUE(write_file_atomically(dir + "/ref.bvh", ref));
     EXPECT_FALSE(Bvh::load(dir + "/ref.bvh", mesh));
+    // An empty child slot must have the empty box: a ray entering it would follow the empty
+    // reference (its bits read as a leaf far beyond the packets).
+    std::vector<std::uint8_t> empty(bytes->begin(), bytes->end());
+    for (int k = 0; k < 4; ++k)
+        empty[child0 + static_cast<std::size_t>(k)] = 0xff;
+    ASSERT_TRUE(write_file_atomically(dir + "/empty.bvh", empty));
+    const auto refused = Bvh::load(dir + "/empty.bvh", mesh);
+    ASSERT_FALSE(refused);
+    EXPECT_NE(refused.error().message.find("empty child"), std::string::npos);
 }
 
 TEST(Bvh, BuildReportsProgressAndCanBeCancelled) {
