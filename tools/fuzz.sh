@@ -9,9 +9,9 @@ seconds=${1:-60}
 CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTT_FUZZ=ON \
   -DTT_SANITIZE=address,undefined,fuzzer-no-link -DTT_BUILD_TESTS=OFF -DTT_BUILD_BENCH=OFF \
   -DTT_PYTHON=OFF -DTT_MPI=OFF >/dev/null
-cmake --build build-fuzz --target fuzz_obj fuzz_ply fuzz_rays fuzz_scene
+cmake --build build-fuzz --target fuzz_obj fuzz_ply fuzz_rays fuzz_scene fuzz_bvh
 mkdir -p build-fuzz/artifacts
-for target in obj ply rays scene; do
+for target in obj ply rays scene bvh; do
   work=build-fuzz/corpus/$target
   mkdir -p "$work"
   echo "fuzz: $target for ${seconds}s" >&2
