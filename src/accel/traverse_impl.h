@@ -234,6 +234,12 @@ struct Walker {
         return false;
     }
 
+    /// Starts loading the next two entries to be popped.
+    void prefetch_next_pops(const BvhView& bvh) const {
+        for (int k = sp - 1; k >= 0 && k >= sp - 2; --k)
+            prefetch_ref(bvh, stack[k].ref);
+    }
+
     /// Processes `ref`; returns false when the walk is over.
     /// `g` is a copy of `regs` held outside the Walker: GCC then keeps the ray's vector
     /// constants in registers across the walk, as the walk's stores into `stack` cannot alias it.
@@ -285,8 +291,7 @@ struct Walker {
                 stack[sp++] = {node.child[i].bits, 0.0f};
             }
             ref = node.child[__builtin_ctz(m)].bits;
-            for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
-                prefetch_ref(bvh, stack[k].ref);
+            prefetch_next_pops(bvh);
             return true;
         } else {
             const int second = __builtin_ctz(m);
@@ -302,16 +307,14 @@ struct Walker {
             if constexpr (requires { Ops::push_all_but_nearest(stack, sp, node, dist, m); }) {
                 m |= (1u << first) | (1u << second);
                 ref = Ops::push_all_but_nearest(stack, sp, node, dist, m);
-                for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
-                    prefetch_ref(bvh, stack[k].ref);
+                prefetch_next_pops(bvh);
                 return true;
             }
             m |= 1u << second;
             push_far_to_near(stack, sp, node, dist, first, m);
         }
         ref = stack[--sp].ref;
-        for (int k = sp - 1; k >= 0 && k >= sp - 2; --k) // the next two to be popped
-            prefetch_ref(bvh, stack[k].ref);
+        prefetch_next_pops(bvh);
         return true;
     }
 };

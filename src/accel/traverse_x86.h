@@ -438,7 +438,9 @@ inline int coherence_key(const Ray& r) {
 //    it finds a hit exactly when the single-ray path does (not always the same one).
 //  * Closest hit: the children go on nearest first by the smallest entry distance of their
 //    rays; every ray keeps its own best hit (ties to the lower id), so its closest hit is the
-//    single-ray one bit for bit (the minimum over a superset of the same genuine hits).
+//    single-ray one bit for bit (the minimum over a superset of the same genuine hits). An
+//    Ops may provide order_far_to_near(dist, mask, order[8]) (the child indices far to near),
+//    used where 3 or more children are entered; otherwise an insertion sort orders them.
 // Rays with t_min < 0 or invalid ones take the single-ray path.
 
 constexpr int kStreamSize = 32;
@@ -573,10 +575,9 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
                     if constexpr (requires(std::uint32_t * o) {
                                       Ops::order_far_to_near(child_dist, any, o);
                                   }) {
-                        if (__builtin_popcount(any) >= 3) {
+                        if (const int entered = __builtin_popcount(any); entered >= 3) {
                             alignas(32) std::uint32_t order[8];
                             Ops::order_far_to_near(child_dist, any, order);
-                            const int entered = __builtin_popcount(any);
                             for (int j = 0; j < entered; ++j) {
                                 const std::uint32_t c = order[j];
                                 stack[sp++] = {node.child[c].bits, child_rays[c], child_dist[c]};
