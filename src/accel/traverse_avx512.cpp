@@ -593,9 +593,9 @@ void finish_single(const BvhView& bvh, const Ray* rays, std::uint32_t from, unsi
         float r[8];
         __builtin_memcpy(r, &rays[l], sizeof r);
         Walker<Ops> w;
-        if (!w.resume(r, from, t[l], u[l], v[l], p[l]))
+        typename Ops::RayRegs regs;
+        if (!w.resume(r, from, t[l], u[l], v[l], p[l], regs))
             continue;
-        const typename Ops::RayRegs regs = w.regs;
         while (w.template step<AnyHit, false, false>(bvh, nullptr, regs)) {
         }
         t[l] = w.best_t;

@@ -175,7 +175,6 @@ inline void push_far_to_near(StackEntry* stack, int& sp, const Bvh8Node& node, c
 template <class Ops>
 struct Walker {
     RayPre pre;
-    typename Ops::RayRegs regs;
     float best_t, best_u, best_v;
     std::uint32_t best_prim;
     std::uint32_t ref;
@@ -183,7 +182,11 @@ struct Walker {
     StackEntry stack[kStackSize];
 
     /// False when the ray must miss (invalid, or an empty tree): then there is nothing to step.
-    bool start(const BvhView& bvh, const float ray[8]) {
+    /// The ray's vector constants go to `regs`, a local of the caller, never into the Walker:
+    /// GCC then keeps them in registers across the walk (the walk's stores into `stack` cannot
+    /// alias them), and stores none of them per ray (closest hits +1..5% against a copy kept
+    /// in the Walker as well).
+    bool start(const BvhView& bvh, const float ray[8], typename Ops::RayRegs& regs) {
         best_t = __builtin_inff();
         best_u = best_v = 0;
         best_prim = kInvalidPrim;
@@ -199,7 +202,7 @@ struct Walker {
     /// Resumes a ray's walk at `from`, with the best hit found so far (a packet handing its
     /// last few rays to single-ray walks). False when the ray must miss.
     bool resume(const float ray[8], std::uint32_t from, float t, float u, float v,
-                std::uint32_t prim) {
+                std::uint32_t prim, typename Ops::RayRegs& regs) {
         if (!Ops::prepare(ray, pre))
             return false;
         regs = Ops::setup(pre);
@@ -240,9 +243,8 @@ struct Walker {
             prefetch_ref(bvh, stack[k].ref);
     }
 
-    /// Processes `ref`; returns false when the walk is over.
-    /// `g` is a copy of `regs` held outside the Walker: GCC then keeps the ray's vector
-    /// constants in registers across the walk, as the walk's stores into `stack` cannot alias it.
+    /// Processes `ref` with the ray constants `g` that start() or resume() set; returns false
+    /// when the walk is over.
     template <bool AnyHit, bool Count, bool Robust>
     bool step(const BvhView& bvh, WorkCounts* counts, const typename Ops::RayRegs& g) {
         if (ref & kLeafBit) {
@@ -323,8 +325,8 @@ template <class Ops, bool AnyHit, bool Count = false>
 void trace_one(const BvhView& bvh, const float ray[8], float out_tuv[3], std::uint32_t& out_prim,
                WorkCounts* counts = nullptr) {
     Walker<Ops> w;
-    if (w.start(bvh, ray)) {
-        const typename Ops::RayRegs regs = w.regs;
+    typename Ops::RayRegs regs;
+    if (w.start(bvh, ray, regs)) {
         if (w.pre.t_min >= 0) {
             while (w.template step<AnyHit, Count, false>(bvh, counts, regs)) {
             }
