@@ -37,7 +37,12 @@ struct Options {
     /// Also time Embree's single rays in its robust mode (RTC_SCENE_FLAG_ROBUST: Pluecker
     /// tests that do not leak through shared edges, like tritrace's watertight default).
     bool embree_robust = false;
+    /// "avx2": tritrace's AVX2 path against Embree's AVX2 code (`isa=avx2`), as on a CPU
+    /// without AVX-512; empty: each library's best for this CPU.
+    std::string isa;
 };
+
+std::string g_embree_isa; // Options::isa, for EmbreeScene
 
 double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -75,7 +80,9 @@ struct EmbreeScene {
     std::size_t bytes = 0;
 
     EmbreeScene(const TriangleMesh& mesh, unsigned threads, bool robust = false) {
-        const std::string cfg = "threads=" + std::to_string(threads);
+        std::string cfg = "threads=" + std::to_string(threads);
+        if (!g_embree_isa.empty())
+            cfg += ",isa=" + g_embree_isa;
         device = rtcNewDevice(cfg.c_str());
         rtcSetDeviceMemoryMonitorFunction(device, embree_memory_monitor, nullptr);
         g_embree_bytes = 0;
@@ -258,7 +265,18 @@ int main(int argc, char** argv) {
             opt.tritrace_only = true;
         else if (a == "--embree-robust")
             opt.embree_robust = true;
-        else if (a == "--leaf")
+        else if (a == "--isa") {
+            opt.isa = next();
+            if (opt.isa != "avx2") {
+                fmt::print(stderr, "compare_embree: --isa takes avx2 (got '{}')\n", opt.isa);
+                return 2;
+            }
+            if (!simd_path_supported(SimdPath::Avx2)) {
+                fmt::print(stderr, "compare_embree: --isa avx2: this CPU has no AVX2\n");
+                return 2;
+            }
+            g_embree_isa = opt.isa;
+        } else if (a == "--leaf")
             opt.build.max_leaf_size = std::stoul(next());
         else if (a == "--traversal-cost")
             opt.build.traversal_cost = std::stof(next());
@@ -278,8 +296,8 @@ int main(int argc, char** argv) {
         } else if (a == "-h" || a == "--help") {
             fmt::print(
                 "usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
-                "                      [--build-only] [--tritrace-only] [--embree-robust] [--leaf "
-                "N] "
+                "                      [--build-only] [--tritrace-only] [--embree-robust] [--isa "
+                "avx2] [--leaf N] "
                 "[--traversal-cost C] "
                 "[--quality "
                 "fast|medium|high] SCENE...\n");
@@ -314,6 +332,8 @@ int main(int argc, char** argv) {
                 Timer timer;
                 bvh = std::make_unique<Bvh>(Bvh::build(*mesh, opt.build));
                 tt_build.push_back(timer.elapsed_ms());
+                if (opt.isa == "avx2")
+                    bvh->set_simd_path(SimdPath::Avx2);
                 if (opt.build_only) {
                     const BvhBuildTimes t = bvh->build_times();
                     fmt::print(

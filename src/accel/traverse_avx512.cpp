@@ -152,9 +152,8 @@ struct Ops : X86PacketOps {
 // permutation (and have t_min >= 0) are set up together, with the single-ray arithmetic lane by
 // lane, and walk the tree as one group:
 //  * closest-hit queries with a narrow beam (at most Bvh::update_traversal_hints' beam_limit
-//    wide): a frustum walk, where each node is tested once, against the interval hull of the
-//    group's origins and inverse directions, widened four times as much as the single-ray test
-//    widens its own; so it visits every node that any of its rays would visit alone;
+//    wide): a frustum walk (traverse_x86.h), where each node is tested once, against the
+//    interval hull of the group's origins and inverse directions;
 //  * wider beams (for any-hit queries up to kPacketBeam limits): a packet walk, where each child
 //    box is tested against every ray by the single-ray box test and the rays that reach it go
 //    on together; a lone live ray finishes as a single-ray walk from where it is;
@@ -164,8 +163,6 @@ struct Ops : X86PacketOps {
 // a superset of the same genuine hits; ties go to the lower id); any-hit queries find a hit
 // exactly when the single-ray path does, though not always the same one.
 
-constexpr float kHullSlackDown = 1.0f - 1.0f / (1 << 18);
-constexpr float kHullSlackUp = 1.0f + 1.0f / (1 << 18);
 // A packet walk continues its live rays as single-ray walks once fewer than kSingleBelow are
 // left, or kSingleBelowWide for closest-hit beams wider than kWideBeam limits, which split up
 // within the first few levels (primary rays over a 2M-triangle terrain: 1.14x with 8 rather
@@ -211,30 +208,12 @@ inline __m512 pick(int k, __m512 x, __m512 y, __m512 z) {
 /// t_max), by two 8x8 transposes in registers (with 8 gathers of 16 lanes instead, whole
 /// coherent batches ran up to 1.6x slower on the AMD machine of docs/benchmarks.md).
 inline void load_rays16(const Ray* rays, __m512 out[8]) {
-    const float* p = reinterpret_cast<const float*>(rays);
-    __m256 half[2][8];
-    for (int h = 0; h < 2; ++h) {
-        __m256 r[8], t[8], q[8];
-        for (int i = 0; i < 8; ++i)
-            r[i] = _mm256_loadu_ps(p + 8 * (8 * h + i));
-        for (int i = 0; i < 4; ++i) { // rays 2i, 2i+1 interleaved: fields 0,1,4,5 and 2,3,6,7
-            t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
-            t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
-        }
-        for (int i = 0; i < 2; ++i) { // rays 4i..4i+3: fields k | k+4 for k = 0..3
-            q[4 * i + 0] = _mm256_shuffle_ps(t[4 * i], t[4 * i + 2], _MM_SHUFFLE(1, 0, 1, 0));
-            q[4 * i + 1] = _mm256_shuffle_ps(t[4 * i], t[4 * i + 2], _MM_SHUFFLE(3, 2, 3, 2));
-            q[4 * i + 2] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(1, 0, 1, 0));
-            q[4 * i + 3] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(3, 2, 3, 2));
-        }
-        for (int k = 0; k < 4; ++k) {
-            half[h][k] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x20);
-            half[h][k + 4] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x31);
-        }
-    }
+    __m256 lo[8], hi[8];
+    load_rays8(rays, lo);
+    load_rays8(rays + 8, hi);
     for (int f = 0; f < 8; ++f)
         out[f] = _mm512_castpd_ps(_mm512_insertf64x4(
-            _mm512_castpd256_pd512(_mm256_castps_pd(half[0][f])), _mm256_castps_pd(half[1][f]), 1));
+            _mm512_castpd256_pd512(_mm256_castps_pd(lo[f])), _mm256_castps_pd(hi[f]), 1));
 }
 
 /// Loads and sets up 16 rays; false unless the valid ones are coherent as described above.
@@ -314,12 +293,6 @@ inline bool make_group16(const Ray* rays, Group16& G) {
     return true;
 }
 
-/// The interval hull of a group, for the frustum walk.
-struct Hull16 {
-    __m256 o_lo[3], o_hi[3], i_lo[3], i_hi[3]; // per axis: the range of origins and 1/dir
-    float tmin;
-};
-
 /// The smallest and largest of the lanes in `m` (+inf and -inf when none). (Not GCC 12's
 /// _mm512_mask_reduce_*, whose header trips -Wmaybe-uninitialized.)
 inline float lane_min(__m512 v, unsigned m) {
@@ -370,11 +343,11 @@ inline float group_beam(const Group16& G, const BvhView& bvh) {
 }
 
 /// The interval hull of the valid lanes, for the frustum walk.
-inline Hull16 make_hull16(const Group16& G) {
+inline RayHull make_hull16(const Group16& G) {
     const unsigned m = G.valid;
     const __m512 inv[3] = {G.ix, G.iy, G.iz};
     const __m512 org[3] = {G.ox, G.oy, G.oz};
-    Hull16 H;
+    RayHull H;
     for (int k = 0; k < 3; ++k) {
         H.o_lo[k] = _mm256_set1_ps(lane_min(org[k], m));
         H.o_hi[k] = _mm256_set1_ps(lane_max(org[k], m));
@@ -385,31 +358,12 @@ inline Hull16 make_hull16(const Group16& G) {
     return H;
 }
 
-/// Bit i set when child i's box can hold a hit of some ray of the hull in [tmin, t_max];
-/// near[i] is a lower bound of every ray's entry distance.
-inline unsigned hull_node(const Bvh8Node& n, const Hull16& H, const Group16& G, float t_max,
+/// hull_node_with for a group, with a mask compare.
+inline unsigned hull_node(const Bvh8Node& n, const RayHull& H, const Group16& G, float t_max,
                           float near[8]) {
-    const __m256 down = _mm256_set1_ps(kHullSlackDown), up = _mm256_set1_ps(kHullSlackUp);
-    __m256 e_near = _mm256_set1_ps(H.tmin), e_far = _mm256_set1_ps(t_max);
-    for (int k = 0; k < 3; ++k) {
-        const __m256 p = _mm256_load_ps(n.bounds + 16 * k + G.near_off[k]);
-        const __m256 q = _mm256_load_ps(n.bounds + 16 * k + 8 - G.near_off[k]);
-        // (plane - origin) * inverse over both ranges: the extreme products are at corners.
-        const __m256 a1 = _mm256_sub_ps(p, H.o_hi[k]), a2 = _mm256_sub_ps(p, H.o_lo[k]);
-        __m256 lo = _mm256_min_ps(
-            _mm256_min_ps(_mm256_mul_ps(a1, H.i_lo[k]), _mm256_mul_ps(a1, H.i_hi[k])),
-            _mm256_min_ps(_mm256_mul_ps(a2, H.i_lo[k]), _mm256_mul_ps(a2, H.i_hi[k])));
-        const __m256 b1 = _mm256_sub_ps(q, H.o_hi[k]), b2 = _mm256_sub_ps(q, H.o_lo[k]);
-        __m256 hi = _mm256_max_ps(
-            _mm256_max_ps(_mm256_mul_ps(b1, H.i_lo[k]), _mm256_mul_ps(b1, H.i_hi[k])),
-            _mm256_max_ps(_mm256_mul_ps(b2, H.i_lo[k]), _mm256_mul_ps(b2, H.i_hi[k])));
-        lo = _mm256_min_ps(_mm256_mul_ps(lo, down), _mm256_mul_ps(lo, up));
-        hi = _mm256_max_ps(_mm256_mul_ps(hi, down), _mm256_mul_ps(hi, up));
-        e_near = _mm256_max_ps(e_near, lo);
-        e_far = _mm256_min_ps(e_far, hi);
-    }
-    _mm256_storeu_ps(near, e_near);
-    return static_cast<unsigned>(_mm256_cmp_ps_mask(e_near, e_far, _CMP_LE_OQ));
+    return hull_node_with(n, H, G.near_off, t_max, near, [](__m256 a, __m256 b) {
+        return static_cast<unsigned>(_mm256_cmp_ps_mask(a, b, _CMP_LE_OQ));
+    });
 }
 
 /// Child `c`'s box against every ray of the group by the single-ray (non-robust) box test:
@@ -539,7 +493,7 @@ inline unsigned group_leaf(const BvhView& bvh, std::uint32_t ref, const Group16&
 /// The frustum walk of a group with a narrow beam, for closest hits. (For any-hit queries it
 /// measured slower than the packet walk: 2.3x slower on a dense triangle soup, as the group
 /// cannot follow each ray's own way down to its first hit.)
-void trace_hull16(const BvhView& bvh, const Group16& G, const Hull16& H, Best16& best) {
+void trace_hull16(const BvhView& bvh, const Group16& G, const RayHull& H, Best16& best) {
     const unsigned active = G.valid;
     float far = lane_max(best.t, active);
     StackEntry stack[kStackSize];

@@ -202,39 +202,126 @@ struct X86PacketOps {
 struct Packet8 {
     __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz, tmin;
     __m256 okx, oky, okz, sx, sy, sz;
+    __m256 dx, dy, dz, ix, iy, iz, tmax; // directions, their inverses (setup_ray's inv), t_max
     int near_off[3];
     int kx, ky, kz;
 };
 
-/// False unless all eight rays are coherent in the sense above.
-inline bool make_packet8(const RayPre pre[8], Packet8& p) {
-    for (int l = 0; l < 8; ++l) {
-        const RayPre& r = pre[l];
-        if (!(r.t_min >= 0) || r.kx != pre[0].kx || r.ky != pre[0].ky || r.kz != pre[0].kz ||
-            r.near_off[0] != pre[0].near_off[0] || r.near_off[1] != pre[0].near_off[1] ||
-            r.near_off[2] != pre[0].near_off[2])
-            return false;
+/// rays[0..8) field by field: lane l of out[f] is float f of ray l (origin, t_min, direction,
+/// t_max), by an 8x8 transpose in registers.
+inline void load_rays8(const Ray* rays, __m256 out[8]) {
+    static_assert(sizeof(Ray) == 8 * sizeof(float));
+    const float* p = reinterpret_cast<const float*>(rays);
+    __m256 r[8], t[8], q[8];
+    for (int i = 0; i < 8; ++i)
+        r[i] = _mm256_loadu_ps(p + 8 * i);
+    for (int i = 0; i < 4; ++i) { // rays 2i, 2i+1 interleaved: fields 0,1,4,5 and 2,3,6,7
+        t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+        t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
     }
-    alignas(32) float v[16][8];
-    for (int l = 0; l < 8; ++l) {
-        const RayPre& r = pre[l];
-        const float vals[16] = {r.org[0],      r.org[1],      r.org[2],     r.inv_near[0],
-                                r.inv_near[1], r.inv_near[2], r.inv_far[0], r.inv_far[1],
-                                r.inv_far[2],  r.t_min,       r.org[r.kx],  r.org[r.ky],
-                                r.org[r.kz],   r.sx,          r.sy,         r.sz};
-        for (int k = 0; k < 16; ++k)
-            v[k][l] = vals[k];
+    for (int i = 0; i < 2; ++i) { // rays 4i..4i+3: fields k | k+4 for k = 0..3
+        q[4 * i + 0] = _mm256_shuffle_ps(t[4 * i], t[4 * i + 2], _MM_SHUFFLE(1, 0, 1, 0));
+        q[4 * i + 1] = _mm256_shuffle_ps(t[4 * i], t[4 * i + 2], _MM_SHUFFLE(3, 2, 3, 2));
+        q[4 * i + 2] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(1, 0, 1, 0));
+        q[4 * i + 3] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(3, 2, 3, 2));
     }
-    __m256* dst[16] = {&p.ox, &p.oy,   &p.oz,  &p.nx,  &p.ny,  &p.nz, &p.fx, &p.fy,
-                       &p.fz, &p.tmin, &p.okx, &p.oky, &p.okz, &p.sx, &p.sy, &p.sz};
-    for (int k = 0; k < 16; ++k)
-        *dst[k] = _mm256_load_ps(v[k]);
+    for (int k = 0; k < 4; ++k) {
+        out[k] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x20);
+        out[k + 4] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x31);
+    }
+}
+
+/// Loads and sets up eight consecutive rays, lane by lane with the bits of setup_ray (IEEE
+/// divisions and products, the same choices); false unless all eight are valid, have t_min >=
+/// 0 and share the direction octant and the watertight test's permutation. (In vector lanes:
+/// the same set-up ray by ray took about 40% of the AVX2 path's coherent batches.)
+inline bool make_packet8(const Ray* rays, Packet8& P) {
+    __m256 f[8];
+    load_rays8(rays, f);
+    P.ox = f[0];
+    P.oy = f[1];
+    P.oz = f[2];
+    P.tmin = f[3];
+    const __m256 dx = P.dx = f[4];
+    const __m256 dy = P.dy = f[5];
+    const __m256 dz = P.dz = f[6];
+    P.tmax = f[7];
+    const __m256 zero = _mm256_setzero_ps();
+    auto bits = [](__m256 m) { return static_cast<unsigned>(_mm256_movemask_ps(m)); };
+    auto finite = [&](__m256 x) {
+        return bits(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ));
+    };
+    const unsigned valid =
+        finite(P.ox) & finite(P.oy) & finite(P.oz) & finite(dx) & finite(dy) & finite(dz) &
+        bits(_mm256_cmp_ps(P.tmin, P.tmax, _CMP_LE_OQ)) &
+        bits(_mm256_cmp_ps(P.tmin, zero, _CMP_GE_OQ)) &
+        ~(bits(_mm256_cmp_ps(dx, zero, _CMP_EQ_OQ)) & bits(_mm256_cmp_ps(dy, zero, _CMP_EQ_OQ)) &
+          bits(_mm256_cmp_ps(dz, zero, _CMP_EQ_OQ)));
+    if (valid != 0xFFu)
+        return false;
+    const unsigned neg[3] = {bits(dx), bits(dy), bits(dz)}; // sign bits
     for (int k = 0; k < 3; ++k)
-        p.near_off[k] = pre[0].near_off[k];
-    p.kx = pre[0].kx;
-    p.ky = pre[0].ky;
-    p.kz = pre[0].kz;
+        if (neg[k] != 0 && neg[k] != 0xFFu)
+            return false;
+    const __m256 sign = _mm256_set1_ps(-0.0f);
+    const __m256 ax = _mm256_andnot_ps(sign, dx), ay = _mm256_andnot_ps(sign, dy),
+                 az = _mm256_andnot_ps(sign, dz);
+    const unsigned xy = bits(_mm256_cmp_ps(ax, ay, _CMP_GT_OQ)),
+                   xz = bits(_mm256_cmp_ps(ax, az, _CMP_GT_OQ)),
+                   yz = bits(_mm256_cmp_ps(ay, az, _CMP_GT_OQ));
+    const unsigned z0 = xy & xz, z1 = ~xy & yz & 0xFFu; // set_shear's choice of kz, lane by lane
+    const int kz = z0 == 0xFFu ? 0 : z1 == 0xFFu ? 1 : (z0 | z1) == 0 ? 2 : -1;
+    if (kz < 0)
+        return false;
+    P.kz = kz;
+    P.kx = kz == 2 ? 0 : kz + 1;
+    P.ky = P.kx == 2 ? 0 : P.kx + 1;
+    if (neg[kz]) {
+        const int k = P.kx;
+        P.kx = P.ky;
+        P.ky = k;
+    }
+    for (int k = 0; k < 3; ++k)
+        P.near_off[k] = neg[k] ? 8 : 0;
+    const __m256 tiny = _mm256_set1_ps(1e-30f), one = _mm256_set1_ps(1.0f);
+    auto inverse = [&](__m256 d, __m256 a) { // |d| < 1e-30 clamped to 1e-30, sign kept
+        const __m256 clamped = _mm256_blendv_ps(d, _mm256_or_ps(_mm256_and_ps(d, sign), tiny),
+                                                _mm256_cmp_ps(a, tiny, _CMP_LT_OQ));
+        return _mm256_div_ps(one, clamped);
+    };
+    P.ix = inverse(dx, ax);
+    P.iy = inverse(dy, ay);
+    P.iz = inverse(dz, az);
+    const __m256 down = _mm256_set1_ps(kSlackDown), up = _mm256_set1_ps(kSlackUp);
+    P.nx = _mm256_mul_ps(P.ix, down);
+    P.ny = _mm256_mul_ps(P.iy, down);
+    P.nz = _mm256_mul_ps(P.iz, down);
+    P.fx = _mm256_mul_ps(P.ix, up);
+    P.fy = _mm256_mul_ps(P.iy, up);
+    P.fz = _mm256_mul_ps(P.iz, up);
+    auto pick = [](int k, __m256 x, __m256 y, __m256 z) { return k == 0 ? x : k == 1 ? y : z; };
+    const __m256 dkz = pick(P.kz, dx, dy, dz);
+    P.sx = _mm256_div_ps(pick(P.kx, dx, dy, dz), dkz);
+    P.sy = _mm256_div_ps(pick(P.ky, dx, dy, dz), dkz);
+    P.sz = _mm256_div_ps(one, dkz);
+    P.okx = pick(P.kx, P.ox, P.oy, P.oz);
+    P.oky = pick(P.ky, P.ox, P.oy, P.oz);
+    P.okz = pick(P.kz, P.ox, P.oy, P.oz);
     return true;
+}
+
+/// The largest and smallest lanes of `v`.
+inline float lane_max8(__m256 v) {
+    v = _mm256_max_ps(v, _mm256_permute2f128_ps(v, v, 1));
+    v = _mm256_max_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(1, 0, 3, 2)));
+    v = _mm256_max_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
+    return _mm256_cvtss_f32(v);
+}
+inline float lane_min8(__m256 v) {
+    v = _mm256_min_ps(v, _mm256_permute2f128_ps(v, v, 1));
+    v = _mm256_min_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(1, 0, 3, 2)));
+    v = _mm256_min_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
+    return _mm256_cvtss_f32(v);
 }
 
 /// Smallest lane of `v` where `active` is set (+inf when none).
@@ -252,6 +339,104 @@ struct PacketEntry {
     float dist;
 };
 
+/// A leaf's triangles against the rays of `P` in `mask` (bit l: ray l) by the single-ray
+/// watertight arithmetic; bt/out_* hold each ray's best hit (ties to the lower id) and `best`
+/// the same t in a register.
+inline void packet8_leaf(const BvhView& bvh, std::uint32_t ref, const Packet8& P,
+                         std::uint32_t mask, float bt[8], float out_u[8], float out_v[8],
+                         std::uint32_t out_prim[8], __m256& best) {
+    const std::uint32_t first = ref & ((1u << 27) - 1);
+    const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+    for (std::uint32_t k = 0; k < count; ++k) {
+        const TriPacket4& pk = bvh.packets[first + k];
+        for (int tri = 0; tri < 4; ++tri) {
+            const std::uint32_t prim = pk.prim[tri];
+            if (prim == kInvalidPrim)
+                continue;
+            const __m256 a_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.kx][tri]), P.okx);
+            const __m256 a_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.ky][tri]), P.oky);
+            const __m256 a_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.kz][tri]), P.okz);
+            const __m256 b_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.kx][tri]), P.okx);
+            const __m256 b_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.ky][tri]), P.oky);
+            const __m256 b_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.kz][tri]), P.okz);
+            const __m256 c_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.kx][tri]), P.okx);
+            const __m256 c_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.ky][tri]), P.oky);
+            const __m256 c_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.kz][tri]), P.okz);
+            const __m256 ax = _mm256_sub_ps(a_kx, _mm256_mul_ps(P.sx, a_kz));
+            const __m256 ay = _mm256_sub_ps(a_ky, _mm256_mul_ps(P.sy, a_kz));
+            const __m256 bx = _mm256_sub_ps(b_kx, _mm256_mul_ps(P.sx, b_kz));
+            const __m256 by = _mm256_sub_ps(b_ky, _mm256_mul_ps(P.sy, b_kz));
+            const __m256 cx = _mm256_sub_ps(c_kx, _mm256_mul_ps(P.sx, c_kz));
+            const __m256 cy = _mm256_sub_ps(c_ky, _mm256_mul_ps(P.sy, c_kz));
+            __m256 U = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
+            __m256 V = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
+            __m256 W = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
+            const __m256 zero = _mm256_setzero_ps();
+            const __m256 any_zero = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ),
+                                                              _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
+                                                 _mm256_cmp_ps(W, zero, _CMP_EQ_OQ));
+            if (const unsigned zm = static_cast<unsigned>(_mm256_movemask_ps(any_zero)) & mask) {
+                alignas(32) float axs[8], ays[8], bxs[8], bys[8], cxs[8], cys[8], us[8], vs[8],
+                    ws[8];
+                _mm256_store_ps(axs, ax);
+                _mm256_store_ps(ays, ay);
+                _mm256_store_ps(bxs, bx);
+                _mm256_store_ps(bys, by);
+                _mm256_store_ps(cxs, cx);
+                _mm256_store_ps(cys, cy);
+                _mm256_store_ps(us, U);
+                _mm256_store_ps(vs, V);
+                _mm256_store_ps(ws, W);
+                for (int l = 0; l < 8; ++l)
+                    if (zm & (1u << l))
+                        edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l],
+                                              vs[l], ws[l]);
+                U = _mm256_load_ps(us);
+                V = _mm256_load_ps(vs);
+                W = _mm256_load_ps(ws);
+            }
+            const __m256 neg = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_LT_OQ),
+                                                         _mm256_cmp_ps(V, zero, _CMP_LT_OQ)),
+                                            _mm256_cmp_ps(W, zero, _CMP_LT_OQ));
+            const __m256 pos = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_GT_OQ),
+                                                         _mm256_cmp_ps(V, zero, _CMP_GT_OQ)),
+                                            _mm256_cmp_ps(W, zero, _CMP_GT_OQ));
+            const unsigned inside =
+                ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(neg, pos))) & mask;
+            if (!inside)
+                continue;
+            const __m256 det = _mm256_add_ps(_mm256_add_ps(U, V), W);
+            const __m256 T =
+                _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(U, _mm256_mul_ps(P.sz, a_kz)),
+                                            _mm256_mul_ps(V, _mm256_mul_ps(P.sz, b_kz))),
+                              _mm256_mul_ps(W, _mm256_mul_ps(P.sz, c_kz)));
+            const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), det);
+            const __m256 tt = _mm256_mul_ps(T, inv);
+            const __m256 ok = _mm256_and_ps(_mm256_cmp_ps(det, zero, _CMP_NEQ_UQ),
+                                            _mm256_and_ps(_mm256_cmp_ps(tt, P.tmin, _CMP_GE_OQ),
+                                                          _mm256_cmp_ps(tt, best, _CMP_LE_OQ)));
+            unsigned hits = static_cast<unsigned>(_mm256_movemask_ps(ok)) & inside;
+            if (!hits)
+                continue;
+            alignas(32) float ts[8], us[8], vs[8];
+            _mm256_store_ps(ts, tt);
+            _mm256_store_ps(us, _mm256_mul_ps(V, inv));
+            _mm256_store_ps(vs, _mm256_mul_ps(W, inv));
+            while (hits) {
+                const int l = __builtin_ctz(hits);
+                hits &= hits - 1;
+                if (ts[l] < bt[l] || (ts[l] == bt[l] && prim < out_prim[l])) {
+                    bt[l] = ts[l];
+                    out_u[l] = us[l];
+                    out_v[l] = vs[l];
+                    out_prim[l] = prim;
+                }
+            }
+            best = _mm256_load_ps(bt);
+        }
+    }
+}
+
 inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8],
                           float out_t[8], float out_u[8], float out_v[8],
                           std::uint32_t out_prim[8]) {
@@ -267,101 +452,7 @@ inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_ma
     std::uint32_t ref = bvh.root, mask = 0xFF;
     for (;;) {
         if (ref & kLeafBit) {
-            const std::uint32_t first = ref & ((1u << 27) - 1);
-            const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
-            for (std::uint32_t k = 0; k < count; ++k) {
-                const TriPacket4& pk = bvh.packets[first + k];
-                for (int tri = 0; tri < 4; ++tri) {
-                    const std::uint32_t prim = pk.prim[tri];
-                    if (prim == kInvalidPrim)
-                        continue;
-                    const __m256 a_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.kx][tri]), P.okx);
-                    const __m256 a_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.ky][tri]), P.oky);
-                    const __m256 a_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[0][P.kz][tri]), P.okz);
-                    const __m256 b_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.kx][tri]), P.okx);
-                    const __m256 b_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.ky][tri]), P.oky);
-                    const __m256 b_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[1][P.kz][tri]), P.okz);
-                    const __m256 c_kx = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.kx][tri]), P.okx);
-                    const __m256 c_ky = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.ky][tri]), P.oky);
-                    const __m256 c_kz = _mm256_sub_ps(_mm256_set1_ps(pk.p[2][P.kz][tri]), P.okz);
-                    const __m256 ax = _mm256_sub_ps(a_kx, _mm256_mul_ps(P.sx, a_kz));
-                    const __m256 ay = _mm256_sub_ps(a_ky, _mm256_mul_ps(P.sy, a_kz));
-                    const __m256 bx = _mm256_sub_ps(b_kx, _mm256_mul_ps(P.sx, b_kz));
-                    const __m256 by = _mm256_sub_ps(b_ky, _mm256_mul_ps(P.sy, b_kz));
-                    const __m256 cx = _mm256_sub_ps(c_kx, _mm256_mul_ps(P.sx, c_kz));
-                    const __m256 cy = _mm256_sub_ps(c_ky, _mm256_mul_ps(P.sy, c_kz));
-                    __m256 U = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
-                    __m256 V = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
-                    __m256 W = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
-                    const __m256 zero = _mm256_setzero_ps();
-                    const __m256 any_zero =
-                        _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ),
-                                                  _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
-                                     _mm256_cmp_ps(W, zero, _CMP_EQ_OQ));
-                    if (const unsigned zm =
-                            static_cast<unsigned>(_mm256_movemask_ps(any_zero)) & mask) {
-                        alignas(32) float axs[8], ays[8], bxs[8], bys[8], cxs[8], cys[8], us[8],
-                            vs[8], ws[8];
-                        _mm256_store_ps(axs, ax);
-                        _mm256_store_ps(ays, ay);
-                        _mm256_store_ps(bxs, bx);
-                        _mm256_store_ps(bys, by);
-                        _mm256_store_ps(cxs, cx);
-                        _mm256_store_ps(cys, cy);
-                        _mm256_store_ps(us, U);
-                        _mm256_store_ps(vs, V);
-                        _mm256_store_ps(ws, W);
-                        for (int l = 0; l < 8; ++l)
-                            if (zm & (1u << l))
-                                edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l],
-                                                      cys[l], us[l], vs[l], ws[l]);
-                        U = _mm256_load_ps(us);
-                        V = _mm256_load_ps(vs);
-                        W = _mm256_load_ps(ws);
-                    }
-                    const __m256 neg =
-                        _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_LT_OQ),
-                                                  _mm256_cmp_ps(V, zero, _CMP_LT_OQ)),
-                                     _mm256_cmp_ps(W, zero, _CMP_LT_OQ));
-                    const __m256 pos =
-                        _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_GT_OQ),
-                                                  _mm256_cmp_ps(V, zero, _CMP_GT_OQ)),
-                                     _mm256_cmp_ps(W, zero, _CMP_GT_OQ));
-                    const unsigned inside =
-                        ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(neg, pos))) & mask;
-                    if (!inside)
-                        continue;
-                    const __m256 det = _mm256_add_ps(_mm256_add_ps(U, V), W);
-                    const __m256 T =
-                        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(U, _mm256_mul_ps(P.sz, a_kz)),
-                                                    _mm256_mul_ps(V, _mm256_mul_ps(P.sz, b_kz))),
-                                      _mm256_mul_ps(W, _mm256_mul_ps(P.sz, c_kz)));
-                    const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), det);
-                    const __m256 tt = _mm256_mul_ps(T, inv);
-                    const __m256 ok =
-                        _mm256_and_ps(_mm256_cmp_ps(det, zero, _CMP_NEQ_UQ),
-                                      _mm256_and_ps(_mm256_cmp_ps(tt, P.tmin, _CMP_GE_OQ),
-                                                    _mm256_cmp_ps(tt, best, _CMP_LE_OQ)));
-                    unsigned hits = static_cast<unsigned>(_mm256_movemask_ps(ok)) & inside;
-                    if (!hits)
-                        continue;
-                    alignas(32) float ts[8], us[8], vs[8];
-                    _mm256_store_ps(ts, tt);
-                    _mm256_store_ps(us, _mm256_mul_ps(V, inv));
-                    _mm256_store_ps(vs, _mm256_mul_ps(W, inv));
-                    while (hits) {
-                        const int l = __builtin_ctz(hits);
-                        hits &= hits - 1;
-                        if (ts[l] < bt[l] || (ts[l] == bt[l] && prim < out_prim[l])) {
-                            bt[l] = ts[l];
-                            out_u[l] = us[l];
-                            out_v[l] = vs[l];
-                            out_prim[l] = prim;
-                        }
-                    }
-                    best = _mm256_load_ps(bt);
-                }
-            }
+            packet8_leaf(bvh, ref, P, mask, bt, out_u, out_v, out_prim, best);
         } else {
             const Bvh8Node& node = bvh.nodes[ref];
             PacketEntry kids[8];
@@ -415,6 +506,152 @@ inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_ma
     }
     for (int l = 0; l < 8; ++l)
         out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
+}
+
+// ---- frustum walks ---------------------------------------------------------------------------
+// Coherent closest-hit rays with a narrow beam (at most BvhView::beam_limit wide) walk the tree
+// as one frustum: each node is tested once, against the interval hull of the rays' origins and
+// inverse directions, widened four times as much as the single-ray test widens its own, so the
+// walk visits every node that any of its rays would visit alone; leaves test each triangle
+// against every ray with the single-ray arithmetic. A ray's closest hit is therefore the
+// single-ray one bit for bit (the minimum over a superset of the same genuine hits, ties to the
+// lower id). The AVX-512 file's 16-ray groups and the AVX2 file's 8-ray packets share the node
+// test.
+
+constexpr float kHullSlackDown = 1.0f - 1.0f / (1 << 18);
+constexpr float kHullSlackUp = 1.0f + 1.0f / (1 << 18);
+
+/// The interval hull of a group of rays (one octant): per axis the ranges of origins and of
+/// inverse directions (setup_ray's `inv`), each bound broadcast; tmin the smallest t_min.
+struct RayHull {
+    __m256 o_lo[3], o_hi[3], i_lo[3], i_hi[3];
+    float tmin;
+};
+
+/// Bit i set when child i's box can hold a hit of some ray of the hull in [tmin, t_max]
+/// (`Mask` turns the comparison into a bitmask); near[i] is a lower bound of every ray's entry
+/// distance.
+template <typename Mask>
+inline unsigned hull_node_with(const Bvh8Node& n, const RayHull& H, const int near_off[3],
+                               float t_max, float near[8], Mask&& to_mask) {
+    const __m256 down = _mm256_set1_ps(kHullSlackDown), up = _mm256_set1_ps(kHullSlackUp);
+    __m256 e_near = _mm256_set1_ps(H.tmin), e_far = _mm256_set1_ps(t_max);
+    for (int k = 0; k < 3; ++k) {
+        const __m256 p = _mm256_load_ps(n.bounds + 16 * k + near_off[k]);
+        const __m256 q = _mm256_load_ps(n.bounds + 16 * k + 8 - near_off[k]);
+        // (plane - origin) * inverse over both ranges: the extreme products are at corners.
+        const __m256 a1 = _mm256_sub_ps(p, H.o_hi[k]), a2 = _mm256_sub_ps(p, H.o_lo[k]);
+        __m256 lo = _mm256_min_ps(
+            _mm256_min_ps(_mm256_mul_ps(a1, H.i_lo[k]), _mm256_mul_ps(a1, H.i_hi[k])),
+            _mm256_min_ps(_mm256_mul_ps(a2, H.i_lo[k]), _mm256_mul_ps(a2, H.i_hi[k])));
+        const __m256 b1 = _mm256_sub_ps(q, H.o_hi[k]), b2 = _mm256_sub_ps(q, H.o_lo[k]);
+        __m256 hi = _mm256_max_ps(
+            _mm256_max_ps(_mm256_mul_ps(b1, H.i_lo[k]), _mm256_mul_ps(b1, H.i_hi[k])),
+            _mm256_max_ps(_mm256_mul_ps(b2, H.i_lo[k]), _mm256_mul_ps(b2, H.i_hi[k])));
+        lo = _mm256_min_ps(_mm256_mul_ps(lo, down), _mm256_mul_ps(lo, up));
+        hi = _mm256_max_ps(_mm256_mul_ps(hi, down), _mm256_mul_ps(hi, up));
+        e_near = _mm256_max_ps(e_near, lo);
+        e_far = _mm256_min_ps(e_far, hi);
+    }
+    _mm256_storeu_ps(near, e_near);
+    return to_mask(e_near, e_far);
+}
+
+/// The hull of a packet's rays.
+inline RayHull make_hull8(const Packet8& P) {
+    RayHull H;
+    const __m256 org[3] = {P.ox, P.oy, P.oz}, inv[3] = {P.ix, P.iy, P.iz};
+    for (int k = 0; k < 3; ++k) {
+        H.o_lo[k] = _mm256_set1_ps(lane_min8(org[k]));
+        H.o_hi[k] = _mm256_set1_ps(lane_max8(org[k]));
+        H.i_lo[k] = _mm256_set1_ps(lane_min8(inv[k]));
+        H.i_hi[k] = _mm256_set1_ps(lane_max8(inv[k]));
+    }
+    H.tmin = lane_min8(P.tmin);
+    return H;
+}
+
+/// The width of a packet's beam where it leaves the scene, in units of BvhView::beam_limit
+/// (+inf when frustum walks are off): the largest distance of an origin from the first ray's,
+/// plus the largest distance of a unit direction from the first ray's times the distance
+/// travelled (as the AVX-512 file's group_beam; approximate square roots: a heuristic only).
+inline float beam8(const Packet8& P, const BvhView& bvh) {
+    if (!(bvh.beam_limit > 0))
+        return __builtin_inff();
+    const __m256 d[3] = {P.dx, P.dy, P.dz}, o[3] = {P.ox, P.oy, P.oz};
+    const __m256 len2 =
+        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(d[0], d[0]), _mm256_mul_ps(d[1], d[1])),
+                      _mm256_mul_ps(d[2], d[2]));
+    const __m256 rlen = _mm256_rsqrt_ps(len2);
+    const __m256 sign = _mm256_set1_ps(-0.0f);
+    auto from_first = [&](__m256 v) { // |v - v[0]| per lane
+        const __m256 lo = _mm256_permute_ps(v, 0);
+        return _mm256_andnot_ps(sign, _mm256_sub_ps(v, _mm256_permute2f128_ps(lo, lo, 0)));
+    };
+    __m256 width = _mm256_setzero_ps(), spread = _mm256_setzero_ps(), c2 = _mm256_setzero_ps();
+    for (int k = 0; k < 3; ++k) {
+        width = _mm256_max_ps(width, from_first(o[k]));
+        spread = _mm256_max_ps(spread, from_first(_mm256_mul_ps(d[k], rlen)));
+        const __m256 c = _mm256_sub_ps(o[k], _mm256_set1_ps(bvh.center[k]));
+        c2 = _mm256_add_ps(c2, _mm256_mul_ps(c, c));
+    }
+    const __m256 reach =
+        _mm256_min_ps(_mm256_mul_ps(P.tmax, _mm256_mul_ps(len2, rlen)),
+                      _mm256_add_ps(_mm256_sqrt_ps(c2), _mm256_set1_ps(bvh.radius)));
+    return (lane_max8(width) + lane_max8(spread) * lane_max8(reach)) / bvh.beam_limit;
+}
+
+/// The frustum walk of eight coherent rays (as trace_packet8, whose results it gives bit for bit).
+inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
+                        const float t_max[8], float out_t[8], float out_u[8], float out_v[8],
+                        std::uint32_t out_prim[8]) {
+    alignas(32) float bt[8];
+    for (int l = 0; l < 8; ++l) {
+        bt[l] = t_max[l];
+        out_u[l] = out_v[l] = 0;
+        out_prim[l] = kInvalidPrim;
+    }
+    __m256 best = _mm256_load_ps(bt);
+    auto to_mask = [](__m256 a, __m256 b) {
+        return static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(a, b, _CMP_LE_OQ)));
+    };
+    float far = lane_max8(best);
+    StackEntry stack[kStackSize];
+    int sp = 0;
+    std::uint32_t ref = bvh.root;
+    for (;;) {
+        if (ref & kLeafBit) {
+            packet8_leaf(bvh, ref, P, 0xFF, bt, out_u, out_v, out_prim, best);
+            far = lane_max8(best);
+        } else {
+            const Bvh8Node& node = bvh.nodes[ref];
+            float dist[8];
+            unsigned m = hull_node_with(node, H, P.near_off, far, dist, to_mask);
+            if (m) {
+                const int first = __builtin_ctz(m);
+                m &= m - 1;
+                if (!m) {
+                    ref = node.child[first].bits;
+                    continue;
+                }
+                push_far_to_near(stack, sp, node, dist, first, m);
+                ref = stack[--sp].ref; // the nearest
+                continue;
+            }
+        }
+        for (;;) { // pop the next entry some ray can still reach
+            if (sp == 0) {
+                for (int l = 0; l < 8; ++l)
+                    out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
+                return;
+            }
+            const StackEntry& e = stack[--sp];
+            if (e.dist <= far) {
+                ref = e.ref;
+                break;
+            }
+        }
+    }
 }
 
 /// Direction octant, dominant axis and the sign of t_min: rays with different keys cannot share
@@ -686,29 +923,22 @@ void trace_streams(const BvhView& bvh, const Ray* rays, Hit* hits, const std::ui
 /// traced, otherwise.
 template <class Ops>
 bool trace_packet8_if_coherent(const BvhView& bvh, const Ray* rays, Hit* hits) {
-    // Cheap screen first (direction signs and dominant axis from the raw rays), so that
-    // incoherent batches pay almost nothing for the packet path.
+    // Cheap screen first (direction signs, dominant axis and t_min's sign of the first and last
+    // rays), so that incoherent batches pay almost nothing for the packet path.
     const int k0 = coherence_key(rays[0]);
-    if (k0 >= 64)
+    if (k0 >= 64 || coherence_key(rays[7]) != k0)
         return false;
-    for (int l = 1; l < 8; ++l)
-        if (coherence_key(rays[l]) != k0)
-            return false;
-    RayPre pre[8];
-    for (int l = 0; l < 8; ++l) {
-        float r[8];
-        __builtin_memcpy(r, &rays[l], sizeof r);
-        if (!setup_ray_sse(r, pre[l]))
-            return false;
-    }
     Packet8 P;
-    if (!make_packet8(pre, P))
+    if (!make_packet8(rays, P))
         return false;
-    float t_max[8], t[8], u[8], v[8];
+    alignas(32) float t_max[8];
+    float t[8], u[8], v[8];
     std::uint32_t prim[8];
-    for (int l = 0; l < 8; ++l)
-        t_max[l] = pre[l].t_max;
-    trace_packet8(bvh, P, t_max, t, u, v, prim);
+    _mm256_store_ps(t_max, P.tmax);
+    if (beam8(P, bvh) <= 1.0f)
+        trace_hull8(bvh, P, make_hull8(P), t_max, t, u, v, prim);
+    else
+        trace_packet8(bvh, P, t_max, t, u, v, prim);
     for (int l = 0; l < 8; ++l) {
         const float tuv[3] = {t[l], u[l], v[l]};
         store_hit(&hits[l], tuv, prim[l]);
