@@ -351,6 +351,7 @@ int main(int argc, char** argv) {
             {"tritrace", double(bvh->memory_bytes()) / double(mesh->triangle_count())},
             {"embree", double(em->bytes) / double(mesh->triangle_count())}};
         rec["simd_path"] = std::string(to_string(bvh->simd_path()));
+        rec["embree_isa"] = g_embree_isa.empty() ? std::string("default") : g_embree_isa;
         if (opt.build_only) {
             fmt::print("{}: build ms tritrace {:.1f} embree {:.1f} (ratio {:.2f}); bytes/tri "
                        "tritrace {:.1f} embree {:.1f}\n",

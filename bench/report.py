@@ -21,6 +21,9 @@ def main(path):
     sets = ["primary", "diffuse", "shadow"]
     threads = sorted({int(k.split("_")[1]) for r in runs for s in sets for k in r[s] if k.startswith("threads_")})
     out = []
+    paths = sorted({r.get("simd_path", "?") for r in runs})
+    isas = sorted({r.get("embree_isa", "default") for r in runs})
+    out.append(f"tritrace SIMD path: {', '.join(paths)}; Embree ISA: {', '.join(isas)}.\n")
     for th in threads:
         out.append(f"### {th} thread{'s' if th > 1 else ''}: Mrays/s (tritrace single-ray API / batch API vs Embree)\n")
         robust = any(r[s][f"threads_{th}"].get("embree_single_robust", 0) > 0 for r in runs for s in sets)
