@@ -353,37 +353,91 @@ TEST(Bvh, TinyDirectionComponentsFromABoxFace) {
     // The origin lies on the leaf box's lower y face and the direction's y component is below
     // the 1e-30 clamp of the inverse (where 1/d would overflow and 0 * inf be a NaN), subnormal
     // or zero: the ray grazes just above (or below) the triangle's edge y = 0, and every path
-    // must agree with the oracle, one ray at a time and in batches.
-    TriangleMesh tri;
-    tri.vertices = {{2, 0, -1}, {2, 0, 1}, {2, 1, 0}};
-    tri.triangles = {{0, 1, 2}};
-    for (std::uint32_t k = 0; k < 40; ++k) { // far away, so the triangle gets a leaf of its own
-        const float x = 50.0f + float(k);
-        tri.vertices.insert(tri.vertices.end(), {{x, 5, -1}, {x, 5, 1}, {x, 6, 0}});
-        tri.triangles.push_back({3 * k + 3, 3 * k + 4, 3 * k + 5});
+    // must agree with the oracle, one ray at a time and in batches. The same again with y and
+    // z swapped, so that the tiny component is the last axis the box tests take (a NaN from
+    // an unclamped inverse would then decide the test, not be overwritten by a later axis).
+    for (bool swap_yz : {false, true}) {
+        auto v = [&](float x, float y, float z) { return swap_yz ? Vec3{x, z, y} : Vec3{x, y, z}; };
+        TriangleMesh tri;
+        tri.vertices = {v(2, 0, -1), v(2, 0, 1), v(2, 1, 0)};
+        tri.triangles = {{0, 1, 2}};
+        for (std::uint32_t k = 0; k < 40; ++k) { // far away: the triangle gets a leaf of its own
+            const float x = 50.0f + float(k);
+            tri.vertices.insert(tri.vertices.end(), {v(x, 5, -1), v(x, 5, 1), v(x, 6, 0)});
+            tri.triangles.push_back({3 * k + 3, 3 * k + 4, 3 * k + 5});
+        }
+        const BruteForce<WatertightKernel, float> oracle(tri);
+        Bvh bvh = Bvh::build(tri);
+        std::size_t hits = 0;
+        for (float tiny : {1e-40f, 1e-35f, 1e-31f, -1e-40f, -1e-31f, 0.0f}) {
+            Ray r;
+            r.org = v(0, 0, 0.25f);
+            r.dir = v(1, tiny, 0);
+            const Hit want = oracle.intersect(r);
+            hits += want.found();
+            for (SimdPath p : supported_paths()) {
+                bvh.set_simd_path(p);
+                expect_same_hit(bvh.intersect(r), want, 0);
+                EXPECT_EQ(bvh.occluded(r), want.found()) << to_string(p) << " " << tiny;
+                std::vector<Ray> batch(16, r);
+                std::vector<Hit> out(16);
+                bvh.intersect(batch, out);
+                for (const Hit& h : out)
+                    expect_same_hit(h, want, 0);
+            }
+        }
+        EXPECT_GE(hits, 3u) << swap_yz; // the upward ones hit
+        EXPECT_FALSE(bvh.root().is_leaf());
     }
-    const BruteForce<WatertightKernel, float> oracle(tri);
-    Bvh bvh = Bvh::build(tri);
-    std::size_t hits = 0;
-    for (float tiny : {1e-40f, 1e-35f, 1e-31f, -1e-40f, -1e-31f, 0.0f}) {
-        Ray r;
-        r.org = {0, 0, 0.25f};
-        r.dir = {1, tiny, 0};
-        const Hit want = oracle.intersect(r);
-        hits += want.found();
-        for (SimdPath p : supported_paths()) {
-            bvh.set_simd_path(p);
-            expect_same_hit(bvh.intersect(r), want, 0);
-            EXPECT_EQ(bvh.occluded(r), want.found()) << to_string(p) << " " << tiny;
-            std::vector<Ray> batch(16, r);
-            std::vector<Hit> out(16);
-            bvh.intersect(batch, out);
-            for (const Hit& h : out)
-                expect_same_hit(h, want, 0);
+}
+
+TEST(Bvh, CoherentBatchesOfExtremeDirectionsMatchSingleRays) {
+    // Camera rays whose directions are scaled by 1e-25 to 1e30 (t scales the other way) and
+    // whose t_max is finite or not: the batch paths set up their packets in vector lanes and
+    // pick frustum or packet walks by a beam estimate that overflows or underflows here (a
+    // NaN or infinite beam must choose some walk, never a wrong hit). Every ray's batch hit
+    // must be the scalar single-ray one bit for bit, and the oracle's.
+    const TriangleMesh mesh = test::make_icosphere(3);
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    Bvh bvh = Bvh::build(mesh);
+    const Camera cam(Camera::frame(mesh.bounds(), 48, 32));
+    const std::vector<Ray> base = make_primary_rays(cam);
+    std::size_t found = 0;
+    for (float scale : {1e-25f, 1e-12f, 1.0f, 1e12f, 1e30f}) {
+        for (float t_max : {std::numeric_limits<float>::infinity(), 1e38f}) {
+            std::vector<Ray> rays = base;
+            for (Ray& r : rays) {
+                r.dir = r.dir * scale;
+                r.t_max = t_max;
+            }
+            bvh.set_simd_path(SimdPath::Scalar);
+            std::vector<Hit> want(rays.size());
+            for (std::size_t i = 0; i < rays.size(); ++i) {
+                want[i] = bvh.intersect(rays[i]);
+                found += want[i].found();
+                if (i % 37 == 0) {
+                    const Hit o = oracle.intersect(rays[i]);
+                    EXPECT_EQ(o.found(), want[i].found()) << "scale " << scale << " ray " << i;
+                    if (o.found() && want[i].found()) {
+                        EXPECT_EQ(o.prim, want[i].prim) << "scale " << scale << " ray " << i;
+                    }
+                }
+            }
+            for (SimdPath p : supported_paths()) {
+                bvh.set_simd_path(p);
+                std::vector<Hit> got(rays.size());
+                bvh.intersect(rays, got);
+                for (std::size_t i = 0; i < rays.size(); ++i)
+                    expect_same_hit(got[i], want[i], i);
+                std::vector<Hit> occ(rays.size());
+                bvh.intersect(rays, occ, Query::AnyHit);
+                for (std::size_t i = 0; i < rays.size(); ++i)
+                    EXPECT_EQ(occ[i].found(), want[i].found())
+                        << to_string(p) << " scale " << scale << " ray " << i;
+            }
         }
     }
-    EXPECT_GE(hits, 3u); // the upward ones hit
-    EXPECT_FALSE(bvh.root().is_leaf());
+    EXPECT_GT(found, base.size()); // the sphere fills part of every image
 }
 
 TEST(Bvh, ClosestHitsDoNotDependOnTheOrderOfManyEnteredChildren) {
