@@ -326,11 +326,7 @@ inline float lane_min8(__m256 v) {
 
 /// Smallest lane of `v` where `active` is set (+inf when none).
 inline float masked_min8(__m256 v, __m256 active) {
-    __m256 m = _mm256_blendv_ps(_mm256_set1_ps(__builtin_inff()), v, active);
-    m = _mm256_min_ps(m, _mm256_permute2f128_ps(m, m, 1));
-    m = _mm256_min_ps(m, _mm256_shuffle_ps(m, m, _MM_SHUFFLE(1, 0, 3, 2)));
-    m = _mm256_min_ps(m, _mm256_shuffle_ps(m, m, _MM_SHUFFLE(2, 3, 0, 1)));
-    return _mm256_cvtss_f32(m);
+    return lane_min8(_mm256_blendv_ps(_mm256_set1_ps(__builtin_inff()), v, active));
 }
 
 struct PacketEntry {
