@@ -44,10 +44,13 @@ inline bool setup_ray_sse(const float r[8], RayPre& p) {
 struct X86PacketOps {
     static bool prepare(const float ray[8], RayPre& p) { return setup_ray_sse(ray, p); }
 
-    struct RayRegs {
+    /// What the packet test reads: the ray's permuted origin, shear and t_min.
+    struct PacketRegs {
+        __m128 okx, oky, okz, sx, sy, sz, tmin4;
+    };
+    struct RayRegs : PacketRegs {
         __m256 ox, oy, oz, nx, ny, nz, fx, fy, fz,
             tmin8; // n, f: inverse directions for entries, exits
-        __m128 okx, oky, okz, sx, sy, sz, tmin4;
     };
 
     static RayRegs setup(const RayPre& r) {
@@ -106,24 +109,30 @@ struct X86PacketOps {
         return to_mask(t_near, t_far);
     }
 
-    /// The watertight test on 4 lanes, operation for operation as in the scalar path.
     static unsigned packet(const TriPacket4& p, const RayRegs& g, const RayPre& r, float t_max,
                            float t[4], float u[4], float v[4]) {
+        return packet(p, g, r.off, t_max, t, u, v);
+    }
+
+    /// The watertight test on 4 lanes, operation for operation as in the scalar path; `off`:
+    /// RayPre::off.
+    static unsigned packet(const TriPacket4& p, const PacketRegs& g, const std::ptrdiff_t off[3],
+                           float t_max, float t[4], float u[4], float v[4]) {
         // p.p[corner][axis] through the ray's byte offsets (no index arithmetic per packet).
         const char* base = reinterpret_cast<const char*>(p.p);
-        auto at = [base](std::ptrdiff_t off) {
-            return _mm_load_ps(reinterpret_cast<const float*>(base + off));
+        auto at = [base](std::ptrdiff_t o) {
+            return _mm_load_ps(reinterpret_cast<const float*>(base + o));
         };
         constexpr std::ptrdiff_t kCorner = sizeof p.p[0];
-        const __m128 a_kx = _mm_sub_ps(at(r.off[0]), g.okx);
-        const __m128 a_ky = _mm_sub_ps(at(r.off[1]), g.oky);
-        const __m128 a_kz = _mm_sub_ps(at(r.off[2]), g.okz);
-        const __m128 b_kx = _mm_sub_ps(at(kCorner + r.off[0]), g.okx);
-        const __m128 b_ky = _mm_sub_ps(at(kCorner + r.off[1]), g.oky);
-        const __m128 b_kz = _mm_sub_ps(at(kCorner + r.off[2]), g.okz);
-        const __m128 c_kx = _mm_sub_ps(at(2 * kCorner + r.off[0]), g.okx);
-        const __m128 c_ky = _mm_sub_ps(at(2 * kCorner + r.off[1]), g.oky);
-        const __m128 c_kz = _mm_sub_ps(at(2 * kCorner + r.off[2]), g.okz);
+        const __m128 a_kx = _mm_sub_ps(at(off[0]), g.okx);
+        const __m128 a_ky = _mm_sub_ps(at(off[1]), g.oky);
+        const __m128 a_kz = _mm_sub_ps(at(off[2]), g.okz);
+        const __m128 b_kx = _mm_sub_ps(at(kCorner + off[0]), g.okx);
+        const __m128 b_ky = _mm_sub_ps(at(kCorner + off[1]), g.oky);
+        const __m128 b_kz = _mm_sub_ps(at(kCorner + off[2]), g.okz);
+        const __m128 c_kx = _mm_sub_ps(at(2 * kCorner + off[0]), g.okx);
+        const __m128 c_ky = _mm_sub_ps(at(2 * kCorner + off[1]), g.oky);
+        const __m128 c_kz = _mm_sub_ps(at(2 * kCorner + off[2]), g.okz);
         const __m128 ax = _mm_sub_ps(a_kx, _mm_mul_ps(g.sx, a_kz));
         const __m128 ay = _mm_sub_ps(a_ky, _mm_mul_ps(g.sy, a_kz));
         const __m128 bx = _mm_sub_ps(b_kx, _mm_mul_ps(g.sx, b_kz));
@@ -207,14 +216,13 @@ struct Packet8 {
     int kx, ky, kz;
 };
 
-/// rays[0..8) field by field: lane l of out[f] is float f of ray l (origin, t_min, direction,
-/// t_max), by an 8x8 transpose in registers.
-inline void load_rays8(const Ray* rays, __m256 out[8]) {
+/// Eight rays field by field: lane l of out[f] is float f of *rays[l] (origin, t_min,
+/// direction, t_max), by an 8x8 transpose in registers.
+inline void load_rays8(const Ray* const rays[8], __m256 out[8]) {
     static_assert(sizeof(Ray) == 8 * sizeof(float));
-    const float* p = reinterpret_cast<const float*>(rays);
     __m256 r[8], t[8], q[8];
     for (int i = 0; i < 8; ++i)
-        r[i] = _mm256_loadu_ps(p + 8 * i);
+        r[i] = _mm256_loadu_ps(reinterpret_cast<const float*>(rays[i]));
     for (int i = 0; i < 4; ++i) { // rays 2i, 2i+1 interleaved: fields 0,1,4,5 and 2,3,6,7
         t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
         t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
@@ -229,6 +237,13 @@ inline void load_rays8(const Ray* rays, __m256 out[8]) {
         out[k] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x20);
         out[k + 4] = _mm256_permute2f128_ps(q[k], q[4 + k], 0x31);
     }
+}
+
+/// rays[0..8) field by field.
+inline void load_rays8(const Ray* rays, __m256 out[8]) {
+    const Ray* const p[8] = {rays,     rays + 1, rays + 2, rays + 3,
+                             rays + 4, rays + 5, rays + 6, rays + 7};
+    load_rays8(p, out);
 }
 
 /// Loads and sets up eight consecutive rays, lane by lane with the bits of setup_ray (IEEE
@@ -689,7 +704,86 @@ struct StreamEntry {
 struct StreamRays {
     alignas(32) float org[3][kStreamSize], inv_near[3][kStreamSize], inv_far[3][kStreamSize];
     alignas(32) float t_min[kStreamSize], t_max[kStreamSize];
+    // the packet test's: origin and shear along kx, ky, kz, and RayPre::off
+    alignas(32) float ok[3][kStreamSize], shear[3][kStreamSize];
+    std::ptrdiff_t off[kStreamSize][3];
 };
+
+/// Sets up rays[ids[j..j+8)] (the last id repeated past n) lane by lane with setup_ray's
+/// arithmetic (IEEE divisions and products, the same choices), into lanes j..j+8 of `s`;
+/// returns the valid ones (bit l: ray j + l). Every ray has t_min >= 0. (Ray by ray,
+/// setup_ray_sse and the scatter into `s` took 8-10% of a diffuse stream's time.)
+inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, int n,
+                              StreamRays& s) {
+    const Ray* p[8];
+    for (int l = 0; l < 8; ++l)
+        p[l] = rays + ids[j + l < n ? j + l : n - 1];
+    __m256 f[8];
+    load_rays8(p, f);
+    const __m256 ox = f[0], oy = f[1], oz = f[2], dx = f[4], dy = f[5], dz = f[6];
+    const __m256 zero = _mm256_setzero_ps();
+    auto bits = [](__m256 m) { return static_cast<unsigned>(_mm256_movemask_ps(m)); };
+    auto finite = [&](__m256 x) {
+        return bits(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ));
+    };
+    const unsigned valid =
+        finite(ox) & finite(oy) & finite(oz) & finite(dx) & finite(dy) & finite(dz) &
+        bits(_mm256_cmp_ps(f[3], f[7], _CMP_LE_OQ)) &
+        ~(bits(_mm256_cmp_ps(dx, zero, _CMP_EQ_OQ)) & bits(_mm256_cmp_ps(dy, zero, _CMP_EQ_OQ)) &
+          bits(_mm256_cmp_ps(dz, zero, _CMP_EQ_OQ)));
+    _mm256_store_ps(&s.org[0][j], ox);
+    _mm256_store_ps(&s.org[1][j], oy);
+    _mm256_store_ps(&s.org[2][j], oz);
+    _mm256_store_ps(&s.t_min[j], f[3]);
+    _mm256_store_ps(&s.t_max[j], f[7]);
+    const __m256 sign = _mm256_set1_ps(-0.0f), tiny = _mm256_set1_ps(1e-30f),
+                 one = _mm256_set1_ps(1.0f);
+    const __m256 down = _mm256_set1_ps(kSlackDown), up = _mm256_set1_ps(kSlackUp);
+    const __m256 d[3] = {dx, dy, dz};
+    __m256 a[3];
+    for (int k = 0; k < 3; ++k) { // setup_ray's inverse: |d| < 1e-30 clamped, sign kept
+        a[k] = _mm256_andnot_ps(sign, d[k]);
+        const __m256 clamped = _mm256_blendv_ps(d[k], _mm256_or_ps(_mm256_and_ps(d[k], sign), tiny),
+                                                _mm256_cmp_ps(a[k], tiny, _CMP_LT_OQ));
+        const __m256 inv = _mm256_div_ps(one, clamped);
+        _mm256_store_ps(&s.inv_near[k][j], _mm256_mul_ps(inv, down));
+        _mm256_store_ps(&s.inv_far[k][j], _mm256_mul_ps(inv, up));
+    }
+    // set_shear lane by lane: kz the dominant axis (ties as there), (kx, ky) its cyclic
+    // successors, swapped where d[kz] < 0.
+    const __m256 x_gt_y = _mm256_cmp_ps(a[0], a[1], _CMP_GT_OQ);
+    const __m256 z0 = _mm256_and_ps(x_gt_y, _mm256_cmp_ps(a[0], a[2], _CMP_GT_OQ));
+    const __m256 z1 = _mm256_andnot_ps(x_gt_y, _mm256_cmp_ps(a[1], a[2], _CMP_GT_OQ));
+    auto by_kz = [&](__m256 if0, __m256 if1, __m256 if2) {
+        return _mm256_blendv_ps(_mm256_blendv_ps(if2, if1, z1), if0, z0);
+    };
+    const __m256 dkz = by_kz(dx, dy, dz);
+    const __m256 neg = _mm256_cmp_ps(dkz, zero, _CMP_LT_OQ);
+    const __m256 dkx = by_kz(dy, dz, dx), dky = by_kz(dz, dx, dy); // before the swap
+    const __m256 okx = by_kz(oy, oz, ox), oky = by_kz(oz, ox, oy);
+    _mm256_store_ps(&s.ok[0][j], _mm256_blendv_ps(okx, oky, neg));
+    _mm256_store_ps(&s.ok[1][j], _mm256_blendv_ps(oky, okx, neg));
+    _mm256_store_ps(&s.ok[2][j], by_kz(ox, oy, oz));
+    _mm256_store_ps(&s.shear[0][j], _mm256_div_ps(_mm256_blendv_ps(dkx, dky, neg), dkz));
+    _mm256_store_ps(&s.shear[1][j], _mm256_div_ps(_mm256_blendv_ps(dky, dkx, neg), dkz));
+    _mm256_store_ps(&s.shear[2][j], _mm256_div_ps(one, dkz));
+    const unsigned m0 = bits(z0), m1 = bits(z1), mn = bits(neg);
+    constexpr std::ptrdiff_t kAxis = sizeof(float[4]); // as set_shear's offsets
+    for (int l = 0; l < 8; ++l) {
+        const int kz = (m0 >> l & 1) ? 0 : (m1 >> l & 1) ? 1 : 2;
+        int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
+        if (mn >> l & 1) {
+            const int k = kx;
+            kx = ky;
+            ky = k;
+        }
+        s.off[j + l][0] = kx * kAxis;
+        s.off[j + l][1] = ky * kAxis;
+        s.off[j + l][2] = kz * kAxis;
+    }
+    const int lanes = n - j < 8 ? n - j : 8;
+    return valid & ((1u << lanes) - 1);
+}
 
 /// Node `n`'s eight boxes against every ray in `m` (all of one octant, t_min >= 0) by the
 /// single-ray box test, operation for operation: lane c of the result holds the rays that enter
@@ -741,32 +835,22 @@ inline __m256i stream_node(const Bvh8Node& n, const StreamRays& s, const int nea
 /// The stream of rays[ids[0..n)] (one octant, n <= kStreamSize).
 template <class Ops, bool AnyHit>
 void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids, int n) {
-    RayPre pre[kStreamSize];
     StreamRays s;
     float best_u[kStreamSize], best_v[kStreamSize];
     std::uint32_t best_prim[kStreamSize];
     std::uint32_t live = 0, done = 0; // done: any-hit rays that have their hit
     for (int i = 0; i < n; ++i) {
-        float r[8];
-        __builtin_memcpy(r, &rays[ids[i]], sizeof r);
         best_u[i] = best_v[i] = 0;
         best_prim[i] = kInvalidPrim;
-        if (setup_ray_sse(r, pre[i])) {
-            live |= 1u << i;
-            for (int k = 0; k < 3; ++k) {
-                s.org[k][i] = pre[i].org[k];
-                s.inv_near[k][i] = pre[i].inv_near[k];
-                s.inv_far[k][i] = pre[i].inv_far[k];
-            }
-            s.t_min[i] = pre[i].t_min;
-            s.t_max[i] = pre[i].t_max;
-        }
     }
+    for (int j = 0; j < n; j += 8)
+        live |= setup_stream8(rays, ids, j, n, s) << j;
     if (live) {
-        // One octant: the near planes are the same for every ray.
-        const int lead = __builtin_ctz(live);
-        const int near_off[3] = {pre[lead].near_off[0], pre[lead].near_off[1],
-                                 pre[lead].near_off[2]};
+        // One octant: the near planes are the same for every ray (as setup_ray's near_off).
+        const Ray& lead = rays[ids[__builtin_ctz(live)]];
+        const int near_off[3] = {__builtin_signbit(lead.dir.x) ? 8 : 0,
+                                 __builtin_signbit(lead.dir.y) ? 8 : 0,
+                                 __builtin_signbit(lead.dir.z) ? 8 : 0};
         StreamEntry stack[kStackSize];
         int sp = 0;
         stack[sp++] = {bvh.root, live, 0.0f};
@@ -843,12 +927,18 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
             while (m) {
                 const int i = __builtin_ctz(m);
                 m &= m - 1;
-                const RayPre& r = pre[i];
-                const typename Ops::RayRegs g = Ops::setup(r);
+                typename Ops::PacketRegs g;
+                g.okx = _mm_set1_ps(s.ok[0][i]);
+                g.oky = _mm_set1_ps(s.ok[1][i]);
+                g.okz = _mm_set1_ps(s.ok[2][i]);
+                g.sx = _mm_set1_ps(s.shear[0][i]);
+                g.sy = _mm_set1_ps(s.shear[1][i]);
+                g.sz = _mm_set1_ps(s.shear[2][i]);
+                g.tmin4 = _mm_set1_ps(s.t_min[i]);
                 for (std::uint32_t k = 0; k < count; ++k) {
                     const TriPacket4& pk = bvh.packets[first + k];
                     float t[4], u[4], v[4];
-                    unsigned hit = Ops::packet(pk, g, r, s.t_max[i], t, u, v);
+                    unsigned hit = Ops::packet(pk, g, s.off[i], s.t_max[i], t, u, v);
                     if constexpr (AnyHit) {
                         if (hit) {
                             const int l = __builtin_ctz(hit);

@@ -384,6 +384,24 @@ TEST(Bvh, TinyDirectionComponentsFromABoxFace) {
                 bvh.intersect(batch, out);
                 for (const Hit& h : out)
                     expect_same_hit(h, want, 0);
+                // Among rays of other octants, so that the batch paths take it in a stream.
+                std::vector<Ray> mixed;
+                for (int k = 0; k < 27; ++k) {
+                    mixed.push_back(r);
+                    Ray other = r;
+                    other.dir = v(-1.0f, 0.25f * float(k % 3) - 0.3f, (k & 1) ? 0.5f : -0.5f);
+                    mixed.push_back(other);
+                }
+                for (Query q : {Query::Closest, Query::AnyHit}) {
+                    std::vector<Hit> got(mixed.size());
+                    bvh.intersect(mixed, got, q);
+                    for (std::size_t i = 0; i < mixed.size(); i += 2) {
+                        if (q == Query::Closest)
+                            expect_same_hit(got[i], want, i);
+                        else
+                            EXPECT_EQ(got[i].found(), want.found()) << to_string(p) << " " << i;
+                    }
+                }
             }
         }
         EXPECT_GE(hits, 3u) << swap_yz; // the upward ones hit
@@ -438,6 +456,64 @@ TEST(Bvh, CoherentBatchesOfExtremeDirectionsMatchSingleRays) {
         }
     }
     EXPECT_GT(found, base.size()); // the sphere fills part of every image
+}
+
+TEST(Bvh, IncoherentBatchesWithTiedDirectionComponentsMatchSingleRays) {
+    // Directions whose components tie in magnitude (the watertight test's dominant axis is
+    // the first of equals as setup_ray takes it), are -0, tiny or zero, in an order with no
+    // coherence, so that batches go through the octant streams, which set up eight rays at a
+    // time: every ray's batch hit must be the scalar single-ray one bit for bit, for batch
+    // sizes that leave a part of eight, and with invalid rays and t_min < 0 mixed in.
+    TriangleMesh mesh = test::make_icosphere(3);
+    test::append_mesh(mesh, test::make_random_triangles(11, 300));
+    Bvh bvh = Bvh::build(mesh);
+    Bvh reference = Bvh::build(mesh);
+    reference.set_simd_path(SimdPath::Scalar);
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    const float values[] = {1.0f, -1.0f, 0.5f, -0.5f, 0.0f, -0.0f, 1e-31f, -1e-40f, 2.0f};
+    std::mt19937_64 rng(5);
+    std::uniform_int_distribution<int> pick(0, 8);
+    std::vector<Ray> rays;
+    for (int i = 0; i < 4003; ++i) {
+        Ray r;
+        r.org = {test::uniform(rng, -0.3f, 0.3f), test::uniform(rng, -0.3f, 0.3f),
+                 test::uniform(rng, -0.3f, 0.3f)};
+        if (i % 3 == 0) // from outside as well
+            r.org = r.org * 8.0f;
+        r.dir = {values[pick(rng)], values[pick(rng)], values[pick(rng)]};
+        if (std::abs(r.dir[max_abs_axis(r.dir)]) < 0.5f) // (docs/robustness.md: short ones)
+            r.dir[i % 3] = (i & 4) ? -1.0f : 1.0f;
+        if (i % 89 == 0)
+            r.t_min = -0.5f;
+        if (i % 97 == 0)
+            r.org.y = std::numeric_limits<float>::quiet_NaN();
+        if (i % 101 == 0)
+            r.t_min = r.t_max = 0.25f;
+        rays.push_back(r);
+    }
+    std::vector<Hit> want(rays.size());
+    std::size_t found = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        want[i] = reference.intersect(rays[i]);
+        found += want[i].found();
+        if (i % 41 == 0)
+            expect_same_hit(want[i], oracle.intersect(rays[i]), i);
+    }
+    EXPECT_GT(found, rays.size() / 2);
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        for (std::size_t n : {rays.size(), std::size_t{13}, std::size_t{7}}) {
+            const std::span<const Ray> batch(rays.data(), n);
+            std::vector<Hit> closest(n), any(n);
+            bvh.intersect(batch, closest, Query::Closest);
+            bvh.intersect(batch, any, Query::AnyHit);
+            for (std::size_t i = 0; i < n; ++i) {
+                SCOPED_TRACE(std::string(to_string(p)) + " ray " + std::to_string(i));
+                expect_same_hit(closest[i], want[i], i);
+                ASSERT_EQ(any[i].found(), want[i].found());
+            }
+        }
+    }
 }
 
 TEST(Bvh, ClosestHitsDoNotDependOnTheOrderOfManyEnteredChildren) {
