@@ -61,6 +61,35 @@ detail::TraceOneFn trace_one_fn(SimdPath p) noexcept {
     return detail::trace_one_scalar;
 }
 
+/// A valid ray whose direction is shorter than detail::kShortDirection in every component: the
+/// walks refuse it (a miss), and it is traced again as scaled() (below).
+bool short_direction(const Ray& r) noexcept {
+    constexpr float s = detail::kShortDirection;
+    return std::abs(r.dir.x) < s && std::abs(r.dir.y) < s && std::abs(r.dir.z) < s &&
+           is_valid(r); // (the first test fails for nearly every ray: a miss pays one compare)
+}
+
+/// The same ray with its direction scaled by 2^k so that its longest component lies in
+/// [1, 2), and its t interval by 2^-k: every product and quotient of the watertight test scales
+/// exactly, so t' 2^k is the t of the ray as given (docs/robustness.md: short directions).
+Ray scaled(const Ray& r, int& k) noexcept {
+    const float m = std::max({std::abs(r.dir.x), std::abs(r.dir.y), std::abs(r.dir.z)});
+    int e = 0;
+    std::frexp(m, &e); // m = f 2^e, f in [0.5, 1)
+    k = 1 - e;
+    Ray s = r;
+    s.dir = {std::ldexp(r.dir.x, k), std::ldexp(r.dir.y, k), std::ldexp(r.dir.z, k)};
+    s.t_min = std::ldexp(r.t_min, -k);
+    s.t_max = std::ldexp(r.t_max, -k);
+    return s;
+}
+
+Hit unscaled(Hit h, int k) noexcept {
+    if (h.found())
+        h.t = std::ldexp(h.t, k);
+    return h;
+}
+
 } // namespace
 
 bool simd_path_supported(SimdPath path) noexcept {
@@ -162,17 +191,26 @@ detail::BvhView Bvh::traversal_view() const noexcept {
 }
 
 Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
-    return trace_one_fn(path_)(traversal_view(), ray, q);
+    const detail::TraceOneFn trace = trace_one_fn(path_);
+    const Hit hit = trace(traversal_view(), ray, q);
+    if (hit.found() || !short_direction(ray)) [[likely]]
+        return hit;
+    int k = 0;
+    const Ray s = scaled(ray, k);
+    return unscaled(trace(traversal_view(), s, q), k);
 }
 
 Hit Bvh::intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const noexcept {
     Hit hit;
     std::uint32_t c[2];
     const detail::BvhView view = traversal_view();
-    detail::traverse_scalar_counted(view, &ray, &hit, c, 1, q);
+    int k = 0;
+    const bool rescale = short_direction(ray);
+    const Ray r = rescale ? scaled(ray, k) : ray;
+    detail::traverse_scalar_counted(view, &r, &hit, c, 1, q);
     counts.nodes = c[0];
     counts.packets = c[1];
-    return hit;
+    return unscaled(hit, k);
 }
 
 void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) const {
@@ -180,6 +218,12 @@ void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) con
         throw std::invalid_argument("Bvh::intersect: rays and hits differ in size");
     const detail::BvhView view = traversal_view();
     traverse_fn(path_)(view, rays.data(), hits.data(), rays.size(), q);
+    for (std::size_t i = 0; i < rays.size(); ++i) // the walks' misses for short directions
+        if (!hits[i].found() && short_direction(rays[i])) [[unlikely]] {
+            int k = 0;
+            const Ray s = scaled(rays[i], k);
+            hits[i] = unscaled(trace_one_fn(path_)(view, s, q), k);
+        }
 }
 
 void Bvh::refit(const TriangleMesh& mesh) {

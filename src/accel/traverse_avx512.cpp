@@ -235,8 +235,11 @@ inline bool make_group16(const Ray* rays, Group16& G) {
     };
     unsigned valid = finite(G.ox) & finite(G.oy) & finite(G.oz) & finite(dx) & finite(dy) &
                      finite(dz) & _mm512_cmp_ps_mask(G.tmin, G.tmax, _CMP_LE_OQ);
-    valid &= ~(_mm512_cmp_ps_mask(dx, zero, _CMP_EQ_OQ) & _mm512_cmp_ps_mask(dy, zero, _CMP_EQ_OQ) &
-               _mm512_cmp_ps_mask(dz, zero, _CMP_EQ_OQ));
+    const __m512 short_dir = _mm512_set1_ps(kShortDirection);
+    auto short_axis = [&](__m512 d) {
+        return _mm512_cmp_ps_mask(_mm512_abs_ps(d), short_dir, _CMP_LT_OQ);
+    };
+    valid &= ~(short_axis(dx) & short_axis(dy) & short_axis(dz));
     G.valid = valid;
     if (!valid || (_mm512_cmp_ps_mask(G.tmin, zero, _CMP_GE_OQ) & valid) != valid)
         return false;

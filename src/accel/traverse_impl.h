@@ -84,7 +84,7 @@ inline void set_shear(RayPre& p) {
     p.off[2] = p.kz * std::ptrdiff_t(sizeof(float[4]));
 }
 
-/// False for rays that must miss (see is_valid()).
+/// False for rays that must miss (see is_valid()) and for short directions (kShortDirection).
 inline bool setup_ray(const float r[8], RayPre& p) {
     p.org[0] = r[0];
     p.org[1] = r[1];
@@ -97,7 +97,8 @@ inline bool setup_ray(const float r[8], RayPre& p) {
     for (int k = 0; k < 3; ++k)
         if (!finite_f(p.org[k]) || !finite_f(p.dir[k]))
             return false;
-    if (p.dir[0] == 0 && p.dir[1] == 0 && p.dir[2] == 0)
+    if (abs_f(p.dir[0]) < kShortDirection && abs_f(p.dir[1]) < kShortDirection &&
+        abs_f(p.dir[2]) < kShortDirection)
         return false;
     if (!(p.t_min <= p.t_max))
         return false;

@@ -18,13 +18,14 @@ inline bool setup_ray_sse(const float r[8], RayPre& p) {
     const __m128 zero = _mm_setzero_ps();
     const int finite = _mm_movemask_ps(
         _mm_and_ps(_mm_cmpeq_ps(_mm_sub_ps(o, o), zero), _mm_cmpeq_ps(_mm_sub_ps(d, d), zero)));
-    const int null_dir = _mm_movemask_ps(_mm_cmpeq_ps(d, zero));
+    const __m128 sign = _mm_set1_ps(-0.0f), tiny = _mm_set1_ps(1e-30f);
+    const int short_dir =
+        _mm_movemask_ps(_mm_cmplt_ps(_mm_andnot_ps(sign, d), _mm_set1_ps(kShortDirection)));
     p.t_min = r[3];
     p.t_max = r[7];
-    if ((finite & 7) != 7 || (null_dir & 7) == 7 || !(p.t_min <= p.t_max))
+    if ((finite & 7) != 7 || (short_dir & 7) == 7 || !(p.t_min <= p.t_max))
         return false;
     // |d| < 1e-30 becomes +-1e-30 with d's sign; near_off from the sign bits.
-    const __m128 sign = _mm_set1_ps(-0.0f), tiny = _mm_set1_ps(1e-30f);
     const __m128 clamped = _mm_blendv_ps(d, _mm_or_ps(_mm_and_ps(d, sign), tiny),
                                          _mm_cmplt_ps(_mm_andnot_ps(sign, d), tiny));
     const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), clamped);
@@ -239,6 +240,12 @@ inline void load_rays8(const Ray* const rays[8], __m256 out[8]) {
     }
 }
 
+/// Lanes where |d| < kShortDirection (setup_ray's refusal of short directions).
+inline unsigned short_axis8(__m256 d) {
+    return static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(
+        _mm256_andnot_ps(_mm256_set1_ps(-0.0f), d), _mm256_set1_ps(kShortDirection), _CMP_LT_OQ)));
+}
+
 /// rays[0..8) field by field.
 inline void load_rays8(const Ray* rays, __m256 out[8]) {
     const Ray* const p[8] = {rays,     rays + 1, rays + 2, rays + 3,
@@ -266,12 +273,10 @@ inline bool make_packet8(const Ray* rays, Packet8& P) {
     auto finite = [&](__m256 x) {
         return bits(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ));
     };
-    const unsigned valid =
-        finite(P.ox) & finite(P.oy) & finite(P.oz) & finite(dx) & finite(dy) & finite(dz) &
-        bits(_mm256_cmp_ps(P.tmin, P.tmax, _CMP_LE_OQ)) &
-        bits(_mm256_cmp_ps(P.tmin, zero, _CMP_GE_OQ)) &
-        ~(bits(_mm256_cmp_ps(dx, zero, _CMP_EQ_OQ)) & bits(_mm256_cmp_ps(dy, zero, _CMP_EQ_OQ)) &
-          bits(_mm256_cmp_ps(dz, zero, _CMP_EQ_OQ)));
+    const unsigned valid = finite(P.ox) & finite(P.oy) & finite(P.oz) & finite(dx) & finite(dy) &
+                           finite(dz) & bits(_mm256_cmp_ps(P.tmin, P.tmax, _CMP_LE_OQ)) &
+                           bits(_mm256_cmp_ps(P.tmin, zero, _CMP_GE_OQ)) &
+                           ~(short_axis8(dx) & short_axis8(dy) & short_axis8(dz));
     if (valid != 0xFFu)
         return false;
     const unsigned neg[3] = {bits(dx), bits(dy), bits(dz)}; // sign bits
@@ -726,11 +731,9 @@ inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, 
     auto finite = [&](__m256 x) {
         return bits(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ));
     };
-    const unsigned valid =
-        finite(ox) & finite(oy) & finite(oz) & finite(dx) & finite(dy) & finite(dz) &
-        bits(_mm256_cmp_ps(f[3], f[7], _CMP_LE_OQ)) &
-        ~(bits(_mm256_cmp_ps(dx, zero, _CMP_EQ_OQ)) & bits(_mm256_cmp_ps(dy, zero, _CMP_EQ_OQ)) &
-          bits(_mm256_cmp_ps(dz, zero, _CMP_EQ_OQ)));
+    const unsigned valid = finite(ox) & finite(oy) & finite(oz) & finite(dx) & finite(dy) &
+                           finite(dz) & bits(_mm256_cmp_ps(f[3], f[7], _CMP_LE_OQ)) &
+                           ~(short_axis8(dx) & short_axis8(dy) & short_axis8(dz));
     _mm256_store_ps(&s.org[0][j], ox);
     _mm256_store_ps(&s.org[1][j], oy);
     _mm256_store_ps(&s.org[2][j], oz);

@@ -130,7 +130,12 @@ TEST(Bvh, GenericTraversalWithOtherKernelsMatchesBruteForce) {
         const auto c = mesh.corners(i);
         recs.push_back(MollerKernel<float>::prepare(c[0], c[1], c[2]));
     }
-    for (const Ray& r : test::make_random_rays(6, 3000)) {
+    std::vector<Ray> rays = test::make_random_rays(6, 3000);
+    for (std::size_t i = 0; i < 300; ++i) { // directions too short for the clamped inverse
+        rays.push_back(rays[i]);
+        rays.back().dir = rays[i].dir * 1e-30f;
+    }
+    for (const Ray& r : rays) {
         const auto rd = MollerKernel<float>::prepare(r);
         const Hit got =
             traverse<Query::Closest>(bvh, r, [&](std::uint32_t p, float tm, Crossing<float>& c) {
@@ -512,6 +517,60 @@ TEST(Bvh, IncoherentBatchesWithTiedDirectionComponentsMatchSingleRays) {
                 expect_same_hit(closest[i], want[i], i);
                 ASSERT_EQ(any[i].found(), want[i].found());
             }
+        }
+    }
+}
+
+TEST(Bvh, ShortDirectionsGiveTheOracleHits) {
+    // Directions whose every component is tiny (the longest 1e-36 to 1e-19, others down to
+    // subnormal or zero): below kShortDirection the walks' clamp of the inverse would cut
+    // boxes short, so Bvh::intersect traces them scaled by a power of two. Every path, single
+    // rays and batches (coherent and not), must give the float oracle's hit bit for bit where
+    // that hit's t is finite.
+    TriangleMesh mesh = test::make_icosphere(3);
+    test::append_mesh(mesh, test::make_random_triangles(13, 200));
+    Bvh bvh = Bvh::build(mesh);
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    std::mt19937_64 rng(17);
+    std::vector<Ray> rays;
+    for (float len : {1e-36f, 3e-31f, 1e-25f, 4e-20f}) {
+        for (int i = 0; i < 200; ++i) {
+            Ray r;
+            r.org = {test::uniform(rng, -0.4f, 0.4f), test::uniform(rng, -0.4f, 0.4f),
+                     test::uniform(rng, -0.4f, 0.4f)};
+            Vec3 d{test::uniform(rng, -1, 1), test::uniform(rng, -1, 1), test::uniform(rng, -1, 1)};
+            if (i % 5 == 0)
+                d[i % 3] = 0.0f;
+            if (i % 7 == 0)
+                d[(i + 1) % 3] = 1e-9f; // subnormal once scaled by len
+            r.dir = d * len;
+            if (i % 2 == 0) // camera-like runs of similar rays too
+                r.dir = Vec3{0.3f, -0.2f, 1.0f} * len + r.dir * 0.01f;
+            if (i % 11 == 0)
+                r.t_max = 0.5f / len;
+            rays.push_back(r);
+        }
+    }
+    std::vector<Hit> want(rays.size());
+    std::size_t found = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        want[i] = oracle.intersect(rays[i]);
+        found += want[i].found() && std::isfinite(want[i].t);
+    }
+    EXPECT_GT(found, rays.size() / 2);
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        std::vector<Hit> closest(rays.size()), any(rays.size());
+        bvh.intersect(rays, closest, Query::Closest);
+        bvh.intersect(rays, any, Query::AnyHit);
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            if (want[i].found() && !std::isfinite(want[i].t))
+                continue; // t overflows: which of the hits at +inf is nearest is moot
+            SCOPED_TRACE(std::string(to_string(p)) + " ray " + std::to_string(i));
+            expect_same_hit(bvh.intersect(rays[i]), want[i], i);
+            expect_same_hit(closest[i], want[i], i);
+            EXPECT_EQ(bvh.occluded(rays[i]), want[i].found());
+            EXPECT_EQ(any[i].found(), want[i].found());
         }
     }
 }

@@ -21,6 +21,10 @@ Hit traverse(const Bvh& bvh, const Ray& ray, TriangleTest&& test) noexcept {
         return hit;
     float inv[3];
     int near_off[3];
+    // A direction shorter than 2^-64 in every component: the inverse's clamp below would cut
+    // boxes short, so such a ray (t of 1e19 and more) tests every box as entered.
+    const bool every_box = std::fabs(ray.dir.x) < 0x1p-64f && std::fabs(ray.dir.y) < 0x1p-64f &&
+                           std::fabs(ray.dir.z) < 0x1p-64f;
     for (int k = 0; k < 3; ++k) {
         float d = ray.dir[k];
         if (std::fabs(d) < 1e-30f)
@@ -73,7 +77,9 @@ Hit traverse(const Bvh& bvh, const Ray& ray, TriangleTest&& test) noexcept {
                 t_near = std::max(t_near, std::min(tn * down, tn * up));
                 t_far = std::min(t_far, std::max(tf * down, tf * up));
             }
-            if (t_near <= t_far) {
+            if (every_box)
+                t_near = ray.t_min;
+            if (t_near <= t_far || every_box) {
                 int j = count++;
                 while (j > 0 && hits[j - 1].dist < t_near) { // far to near
                     hits[j] = hits[j - 1];
