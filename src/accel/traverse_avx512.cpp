@@ -453,7 +453,9 @@ inline unsigned group_triangle(const TriPacket4& pk, int tri, const Group16& G, 
     const __m512 inv = _mm512_div_ps(_mm512_set1_ps(1.0f), det);
     const __m512 tt = _mm512_mul_ps(T, inv);
     const __m512i prim = _mm512_set1_epi32(static_cast<int>(pk.prim[tri]));
-    const __mmask16 ok = _mm512_cmp_ps_mask(det, zero, _CMP_NEQ_UQ) &
+    const __m512 abs_det = _mm512_abs_ps(det); // 0 < |det| < inf, as WatertightKernel
+    const __mmask16 ok = _mm512_cmp_ps_mask(abs_det, zero, _CMP_GT_OQ) &
+                         _mm512_cmp_ps_mask(abs_det, _mm512_set1_ps(__builtin_inff()), _CMP_LT_OQ) &
                          _mm512_cmp_ps_mask(tt, G.tmin, _CMP_GE_OQ) &
                          _mm512_cmp_ps_mask(tt, best.t, _CMP_LE_OQ) & inside;
     if (!ok)

@@ -63,7 +63,8 @@ struct Ops {
             t[l] = T * inv;
             u[l] = V * inv;
             v[l] = W * inv;
-            const bool ok = !(neg && pos) && det != 0 && t[l] >= r.t_min && t[l] <= t_max;
+            const bool ok = !(neg && pos) && abs_f(det) > 0 && abs_f(det) < __builtin_inff() &&
+                            t[l] >= r.t_min && t[l] <= t_max;
             mask |= (ok ? 1u : 0u) << l;
         }
         return mask;

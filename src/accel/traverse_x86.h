@@ -188,7 +188,10 @@ struct X86PacketOps {
                                     _mm_mul_ps(W, _mm_mul_ps(g.sz, c_kz)));
         const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), det);
         const __m128 tt = _mm_mul_ps(T, inv);
-        __m128 ok = _mm_andnot_ps(outside, _mm_cmpneq_ps(det, zero));
+        const __m128 abs_det = _mm_andnot_ps(_mm_set1_ps(-0.0f), det); // 0 < |det| < inf
+        __m128 ok = _mm_andnot_ps(outside,
+                                  _mm_and_ps(_mm_cmpgt_ps(abs_det, zero),
+                                             _mm_cmplt_ps(abs_det, _mm_set1_ps(__builtin_inff()))));
         ok = _mm_and_ps(
             ok, _mm_and_ps(_mm_cmpge_ps(tt, g.tmin4), _mm_cmple_ps(tt, _mm_set1_ps(t_max))));
         const unsigned mask = static_cast<unsigned>(_mm_movemask_ps(ok));
@@ -428,9 +431,13 @@ inline void packet8_leaf(const BvhView& bvh, std::uint32_t ref, const Packet8& P
                               _mm256_mul_ps(W, _mm256_mul_ps(P.sz, c_kz)));
             const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), det);
             const __m256 tt = _mm256_mul_ps(T, inv);
-            const __m256 ok = _mm256_and_ps(_mm256_cmp_ps(det, zero, _CMP_NEQ_UQ),
-                                            _mm256_and_ps(_mm256_cmp_ps(tt, P.tmin, _CMP_GE_OQ),
-                                                          _mm256_cmp_ps(tt, best, _CMP_LE_OQ)));
+            const __m256 abs_det = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), det);
+            const __m256 finite_det =
+                _mm256_and_ps(_mm256_cmp_ps(abs_det, zero, _CMP_GT_OQ),
+                              _mm256_cmp_ps(abs_det, _mm256_set1_ps(__builtin_inff()), _CMP_LT_OQ));
+            const __m256 ok =
+                _mm256_and_ps(finite_det, _mm256_and_ps(_mm256_cmp_ps(tt, P.tmin, _CMP_GE_OQ),
+                                                        _mm256_cmp_ps(tt, best, _CMP_LE_OQ)));
             unsigned hits = static_cast<unsigned>(_mm256_movemask_ps(ok)) & inside;
             if (!hits)
                 continue;

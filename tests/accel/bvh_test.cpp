@@ -575,6 +575,57 @@ TEST(Bvh, ShortDirectionsGiveTheOracleHits) {
     }
 }
 
+TEST(Bvh, OverflowingEdgeFunctionsMissInsteadOfHittingAtZero) {
+    // Triangles about 1e19-1e20 from the ray origins: the watertight test's edge functions,
+    // products of two such coordinates, reach the float range's end, and their sum (det) can
+    // overflow while each is finite; with a long direction (small t) 1 / det = 0 then made
+    // t = 0, a hit at the ray's origin, far from every triangle. Such rays must miss, on every
+    // path and in the oracle alike.
+    for (float scale : {1.2e19f, 1e20f}) {
+        TriangleMesh mesh = test::make_icosphere(2);
+        for (Vec3& v : mesh.vertices)
+            v = v * scale;
+        Bvh bvh = Bvh::build(mesh);
+        const BruteForce<WatertightKernel, float> oracle(mesh);
+        std::mt19937_64 rng(23);
+        std::vector<Ray> rays;
+        for (float len : {1e20f, 1e30f, 3e38f})
+            for (int i = 0; i < 150; ++i) {
+                Ray r;
+                r.org = Vec3{test::uniform(rng, -1, 1), test::uniform(rng, -1, 1),
+                             test::uniform(rng, -1, 1)} *
+                        (4.0f * scale);
+                if (std::abs(r.org[max_abs_axis(r.org)]) < 2.0f * scale)
+                    r.org[i % 3] = 3.0f * scale; // outside the sphere of radius `scale`
+                const Vec3 to =
+                    Vec3{test::uniform(rng, -0.7f, 0.7f), test::uniform(rng, -0.7f, 0.7f),
+                         test::uniform(rng, -0.7f, 0.7f)} *
+                        scale -
+                    r.org;
+                r.dir = to * (len / std::abs(to[max_abs_axis(to)]));
+                rays.push_back(r);
+            }
+        std::vector<Hit> want(rays.size());
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            want[i] = oracle.intersect(rays[i]);
+            if (want[i].found()) {
+                EXPECT_GT(want[i].t, 0.0f) << "scale " << scale << " ray " << i;
+            }
+        }
+        for (SimdPath p : supported_paths()) {
+            bvh.set_simd_path(p);
+            std::vector<Hit> batch(rays.size());
+            bvh.intersect(rays, batch);
+            for (std::size_t i = 0; i < rays.size(); ++i) {
+                SCOPED_TRACE(std::string(to_string(p)) + " scale " + std::to_string(scale));
+                expect_same_hit(bvh.intersect(rays[i]), want[i], i);
+                expect_same_hit(batch[i], want[i], i);
+                EXPECT_EQ(bvh.occluded(rays[i]), want[i].found()) << i;
+            }
+        }
+    }
+}
+
 TEST(Bvh, ClosestHitsDoNotDependOnTheOrderOfManyEnteredChildren) {
     // A dense soup of large triangles, half of them repeated (equal boxes, equal distances,
     // equal t): most nodes have 3-8 children that a ray enters, which the AVX-512 single-ray

@@ -16,6 +16,9 @@
 #include <tritrace/geometry/mesh.h>
 #include <tritrace/geometry/ray.h>
 
+#include <cmath>
+#include <limits>
+
 namespace tritrace {
 
 /// The per-ray permutation and shear of the watertight test, shared by every SIMD path.
@@ -82,7 +85,10 @@ struct WatertightKernel {
         if (has_neg && has_pos)
             return false;
         const T det = u + v + w;
-        if (!(det != 0)) // NaN edge functions come from NaN input: reject them too
+        // A zero det is a ray in the triangle's plane; an infinite one, edge functions that
+        // overflowed (coordinates beyond ~1.8e19 from the ray origin in float), whose 1 / det
+        // of 0 would make a hit at t = 0: both miss, and NaN (from NaN input) too.
+        if (!(std::abs(det) > 0 && std::abs(det) < std::numeric_limits<T>::infinity()))
             return false;
         const T tt = u * (s.sz * az) + v * (s.sz * bz) + w * (s.sz * cz);
         const T inv = T(1) / det;
