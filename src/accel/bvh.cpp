@@ -84,10 +84,12 @@ Ray scaled(const Ray& r, int& k) noexcept {
     return s;
 }
 
+/// The hit of scaled()'s ray for the ray as given; one whose t overflows (beyond the float
+/// range) is a miss, as where the unscaled test's own arithmetic overflows.
 Hit unscaled(Hit h, int k) noexcept {
     if (h.found())
         h.t = std::ldexp(h.t, k);
-    return h;
+    return std::isfinite(h.t) ? h : Hit{};
 }
 
 } // namespace

@@ -243,6 +243,12 @@ inline bool make_group16(const Ray* rays, Group16& G) {
     G.valid = valid;
     if (!valid || (_mm512_cmp_ps_mask(G.tmin, zero, _CMP_GE_OQ) & valid) != valid)
         return false;
+    // A direction component of exactly 0 (an infinite inverse in setup_ray) goes ray by ray:
+    // the frustum and packet tests are not written for 0 * inf.
+    if ((_mm512_cmp_ps_mask(dx, zero, _CMP_EQ_OQ) | _mm512_cmp_ps_mask(dy, zero, _CMP_EQ_OQ) |
+         _mm512_cmp_ps_mask(dz, zero, _CMP_EQ_OQ)) &
+        valid)
+        return false;
     // One octant and one dominant axis for all valid lanes.
     const __m512i izero = _mm512_setzero_si512();
     const unsigned neg[3] = {_mm512_cmplt_epi32_mask(_mm512_castps_si512(dx), izero) & valid,

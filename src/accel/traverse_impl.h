@@ -28,7 +28,7 @@
 struct RayPre {
     float org[3];
     float dir[3];
-    float inv[3]; ///< 1/dir with |dir| clamped to >= 1e-30 (sign kept), so never inf or NaN
+    float inv[3]; ///< 1/dir, nonzero |dir| clamped to >= 1e-30 (sign kept); +-inf for +-0
     float inv_near[3], inv_far[3]; ///< inv * kSlackDown, inv * kSlackUp (see below)
     int near_off[3];               ///< per axis: 0 when the ray enters the slab at lo, 8 when at hi
     int kx, ky, kz;
@@ -105,7 +105,7 @@ inline bool setup_ray(const float r[8], RayPre& p) {
     for (int k = 0; k < 3; ++k) {
         float d = p.dir[k];
         const bool neg = __builtin_signbit(d);
-        if (abs_f(d) < 1e-30f)
+        if (d != 0 && abs_f(d) < 1e-30f) // (an exact 0 keeps its infinite inverse: below)
             d = neg ? -1e-30f : 1e-30f;
         p.inv[k] = 1.0f / d;
         p.inv_near[k] = p.inv[k] * kSlackDown;

@@ -25,9 +25,11 @@ inline bool setup_ray_sse(const float r[8], RayPre& p) {
     p.t_max = r[7];
     if ((finite & 7) != 7 || (short_dir & 7) == 7 || !(p.t_min <= p.t_max))
         return false;
-    // |d| < 1e-30 becomes +-1e-30 with d's sign; near_off from the sign bits.
-    const __m128 clamped = _mm_blendv_ps(d, _mm_or_ps(_mm_and_ps(d, sign), tiny),
-                                         _mm_cmplt_ps(_mm_andnot_ps(sign, d), tiny));
+    // 0 < |d| < 1e-30 becomes +-1e-30 with d's sign (+-0 stays: +-inf); near_off from the
+    // sign bits.
+    const __m128 clamped = _mm_blendv_ps(
+        d, _mm_or_ps(_mm_and_ps(d, sign), tiny),
+        _mm_and_ps(_mm_cmplt_ps(_mm_andnot_ps(sign, d), tiny), _mm_cmpneq_ps(d, zero)));
     const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), clamped);
     _mm_storeu_ps(p.org, o);
     _mm_storeu_ps(p.dir, d);
@@ -276,10 +278,13 @@ inline bool make_packet8(const Ray* rays, Packet8& P) {
     auto finite = [&](__m256 x) {
         return bits(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ));
     };
-    const unsigned valid = finite(P.ox) & finite(P.oy) & finite(P.oz) & finite(dx) & finite(dy) &
-                           finite(dz) & bits(_mm256_cmp_ps(P.tmin, P.tmax, _CMP_LE_OQ)) &
-                           bits(_mm256_cmp_ps(P.tmin, zero, _CMP_GE_OQ)) &
-                           ~(short_axis8(dx) & short_axis8(dy) & short_axis8(dz));
+    const unsigned valid =
+        finite(P.ox) & finite(P.oy) & finite(P.oz) & finite(dx) & finite(dy) & finite(dz) &
+        bits(_mm256_cmp_ps(P.tmin, P.tmax, _CMP_LE_OQ)) &
+        bits(_mm256_cmp_ps(P.tmin, zero, _CMP_GE_OQ)) &
+        ~(short_axis8(dx) & short_axis8(dy) & short_axis8(dz)) &
+        ~(bits(_mm256_cmp_ps(dx, zero, _CMP_EQ_OQ)) | bits(_mm256_cmp_ps(dy, zero, _CMP_EQ_OQ)) |
+          bits(_mm256_cmp_ps(dz, zero, _CMP_EQ_OQ))); // (the hull test is not NaN-safe)
     if (valid != 0xFFu)
         return false;
     const unsigned neg[3] = {bits(dx), bits(dy), bits(dz)}; // sign bits
@@ -751,10 +756,12 @@ inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, 
     const __m256 down = _mm256_set1_ps(kSlackDown), up = _mm256_set1_ps(kSlackUp);
     const __m256 d[3] = {dx, dy, dz};
     __m256 a[3];
-    for (int k = 0; k < 3; ++k) { // setup_ray's inverse: |d| < 1e-30 clamped, sign kept
+    for (int k = 0; k < 3; ++k) { // setup_ray's inverse: 0 < |d| < 1e-30 clamped, sign kept
         a[k] = _mm256_andnot_ps(sign, d[k]);
-        const __m256 clamped = _mm256_blendv_ps(d[k], _mm256_or_ps(_mm256_and_ps(d[k], sign), tiny),
-                                                _mm256_cmp_ps(a[k], tiny, _CMP_LT_OQ));
+        const __m256 clamped =
+            _mm256_blendv_ps(d[k], _mm256_or_ps(_mm256_and_ps(d[k], sign), tiny),
+                             _mm256_and_ps(_mm256_cmp_ps(a[k], tiny, _CMP_LT_OQ),
+                                           _mm256_cmp_ps(d[k], zero, _CMP_NEQ_UQ)));
         const __m256 inv = _mm256_div_ps(one, clamped);
         _mm256_store_ps(&s.inv_near[k][j], _mm256_mul_ps(inv, down));
         _mm256_store_ps(&s.inv_far[k][j], _mm256_mul_ps(inv, up));

@@ -626,6 +626,60 @@ TEST(Bvh, OverflowingEdgeFunctionsMissInsteadOfHittingAtZero) {
     }
 }
 
+TEST(Bvh, RaysRunningInABoxFaceFindTheEdgeInIt) {
+    // A direction component of exactly +-0 and an origin exactly on a face of a leaf's box in
+    // that axis, with t_min > 0: the ray runs in the face for ever, and crosses the
+    // triangle's edge that lies in it (a hit on the boundary, which the watertight test
+    // counts). With the zero clamped to 1e-30 the box's exit in that axis came out as t = 0
+    // and the box was culled. Both faces, both signs of zero, on every path, single and batch.
+    for (float face_x : {2.0f, 1.0f}) {
+        TriangleMesh mesh;
+        // x in [1, 2]: the edge from (face_x, 4, -1) to (face_x, 6, 1) lies in the plane x = face_x
+        const float other = face_x == 2.0f ? 1.0f : 2.0f;
+        mesh.vertices = {{other, 5, 0}, {face_x, 4, -1}, {face_x, 6, 1}};
+        mesh.triangles = {{0, 1, 2}};
+        for (std::uint32_t k = 0; k < 40; ++k) { // far away: the triangle gets a leaf of its own
+            const float x = 50.0f + float(k);
+            mesh.vertices.insert(mesh.vertices.end(), {{x, 5, -1}, {x, 5, 1}, {x, 6, 0}});
+            mesh.triangles.push_back({3 * k + 3, 3 * k + 4, 3 * k + 5});
+        }
+        Bvh bvh = Bvh::build(mesh);
+        ASSERT_FALSE(bvh.root().is_leaf());
+        const BruteForce<WatertightKernel, float> oracle(mesh);
+        for (float zero : {0.0f, -0.0f})
+            for (float t_min : {0.0f, 0.5f}) {
+                Ray r;
+                r.org = {face_x, 0, 0};
+                r.dir = {zero, 1, 0};
+                r.t_min = t_min;
+                const Hit want = oracle.intersect(r);
+                ASSERT_TRUE(want.found());
+                ASSERT_EQ(want.prim, 0u);
+                for (SimdPath p : supported_paths()) {
+                    SCOPED_TRACE(std::string(to_string(p)) + " face " + std::to_string(face_x) +
+                                 (std::signbit(zero) ? " -0" : " +0") + " t_min " +
+                                 std::to_string(t_min));
+                    bvh.set_simd_path(p);
+                    expect_same_hit(bvh.intersect(r), want, 0);
+                    EXPECT_TRUE(bvh.occluded(r));
+                    std::vector<Ray> batch(24, r);
+                    for (std::size_t i = 1; i < batch.size(); i += 2) // and among other octants
+                        batch[i].dir = {-1.0f, 0.25f * float(i % 3) - 0.3f, (i & 2) ? 0.5f : -0.5f};
+                    for (Query q : {Query::Closest, Query::AnyHit}) {
+                        std::vector<Hit> got(batch.size());
+                        bvh.intersect(batch, got, q);
+                        std::vector<Hit> same(16);
+                        bvh.intersect(std::vector<Ray>(16, r), same, q);
+                        for (std::size_t i = 0; i < batch.size(); i += 2)
+                            EXPECT_EQ(got[i].prim, 0u) << i;
+                        for (const Hit& h : same)
+                            EXPECT_EQ(h.prim, 0u);
+                    }
+                }
+            }
+    }
+}
+
 TEST(Bvh, ClosestHitsDoNotDependOnTheOrderOfManyEnteredChildren) {
     // A dense soup of large triangles, half of them repeated (equal boxes, equal distances,
     // equal t): most nodes have 3-8 children that a ray enters, which the AVX-512 single-ray

@@ -27,7 +27,7 @@ Hit traverse(const Bvh& bvh, const Ray& ray, TriangleTest&& test) noexcept {
                            std::fabs(ray.dir.z) < 0x1p-64f;
     for (int k = 0; k < 3; ++k) {
         float d = ray.dir[k];
-        if (std::fabs(d) < 1e-30f)
+        if (d != 0 && std::fabs(d) < 1e-30f) // an exact 0 keeps 1 / 0 = inf (Bvh's walks)
             d = std::signbit(d) ? -1e-30f : 1e-30f;
         inv[k] = 1.0f / d;
         near_off[k] = std::signbit(ray.dir[k]) ? 8 : 0;
