@@ -680,6 +680,76 @@ TEST(Bvh, RaysRunningInABoxFaceFindTheEdgeInIt) {
     }
 }
 
+TEST(Bvh, SweepOfSceneOriginAndDirectionScalesAgreesWithTheOracle) {
+    // Scenes from 1e-20 to 1e20 in size, some far from the world origin (1e12 away at 1e6,
+    // where a float has 16 steps across a triangle), against origins from on the scene to 1e30
+    // away and directions from 1e-20 to 1e30 long, some with a component of exactly +-0, some
+    // with a finite t interval: on every path, single rays, batches and any-hit queries agree
+    // with the float oracle bit for bit. (Directions below 1e-30 or above 1e37 are left out:
+    // there the oracle's own arithmetic overflows or its hits come at subnormal t;
+    // docs/robustness.md.) This sweep found the overflowing edge functions and the rays
+    // running in a box face.
+    struct Config {
+        float scale, offset;
+    };
+    for (const Config cfg : {Config{1, 0}, Config{1, 1e6f}, Config{1e-3f, 1e4f},
+                             Config{1e6f, 1e12f}, Config{1e-20f, 0}, Config{1e20f, 0}}) {
+        TriangleMesh mesh = test::make_icosphere(2);
+        test::append_mesh(mesh, test::make_random_triangles(3, 200));
+        const Vec3 shift{cfg.offset, -cfg.offset, 0.5f * cfg.offset};
+        for (Vec3& v : mesh.vertices)
+            v = v * cfg.scale + shift;
+        Bvh bvh = Bvh::build(mesh);
+        const BruteForce<WatertightKernel, float> oracle(mesh);
+        std::mt19937_64 rng(1);
+        auto u = [&] { return test::uniform(rng, -1, 1); };
+        std::vector<Ray> rays;
+        for (float os : {0.0f, 1e-30f, 1e-10f, 0.5f, 3.0f, 1e10f, 1e30f})
+            for (float ds : {1e-20f, 1e-5f, 1.0f, 1e10f, 1e30f})
+                for (int i = 0; i < 40; ++i) {
+                    Ray r;
+                    r.org = Vec3{u(), u(), u()} * (os * cfg.scale) + shift;
+                    Vec3 d = Vec3{u(), u(), u()} * (0.8f * cfg.scale) + shift - r.org;
+                    if (i % 4 == 0)
+                        d = Vec3{u(), u(), u()};
+                    if (i % 6 == 3)
+                        d[i % 3] = (i & 8) ? -0.0f : 0.0f;
+                    const float len = std::abs(d[max_abs_axis(d)]);
+                    if (!(len > 0) || !std::isfinite(len))
+                        continue;
+                    r.dir = d * (ds / len);
+                    if (i % 5 == 1)
+                        r.t_max = cfg.scale / ds;
+                    if (i % 5 == 2)
+                        r.t_min = 1e-3f * cfg.scale / ds;
+                    rays.push_back(r);
+                }
+        std::vector<Hit> want(rays.size());
+        std::size_t found = 0;
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            want[i] = oracle.intersect(rays[i]);
+            found += want[i].found();
+        }
+        // (at 1e20 most triangles are beyond the edge functions' range: misses, documented)
+        EXPECT_GT(found, cfg.scale > 1e18f ? std::size_t{10} : rays.size() / 10) << cfg.scale;
+        for (SimdPath p : supported_paths()) {
+            bvh.set_simd_path(p);
+            std::vector<Hit> closest(rays.size()), any(rays.size());
+            bvh.intersect(rays, closest);
+            bvh.intersect(rays, any, Query::AnyHit);
+            for (std::size_t i = 0; i < rays.size(); ++i) {
+                if (want[i].found() && !std::isfinite(want[i].t))
+                    continue;
+                SCOPED_TRACE(std::string(to_string(p)) + " scale " + std::to_string(cfg.scale) +
+                             " offset " + std::to_string(cfg.offset));
+                expect_same_hit(bvh.intersect(rays[i]), want[i], i);
+                expect_same_hit(closest[i], want[i], i);
+                ASSERT_EQ(any[i].found(), want[i].found()) << i;
+            }
+        }
+    }
+}
+
 TEST(Bvh, ClosestHitsDoNotDependOnTheOrderOfManyEnteredChildren) {
     // A dense soup of large triangles, half of them repeated (equal boxes, equal distances,
     // equal t): most nodes have 3-8 children that a ray enters, which the AVX-512 single-ray
