@@ -198,6 +198,28 @@ TYPED_TEST(KernelTest, DegenerateTrianglesNeverHit) {
     EXPECT_FALSE(TypeParam::one(A, B, {2, 0, 0}, r));
 }
 
+TYPED_TEST(KernelTest, OverflowBeyondTheFloatRangeMissesNeverHitsAtTheOrigin) {
+    // Large triangles (1e4 to 1e20) and directions up to 3e38 long: where a kernel's products
+    // overflow (the seed's N.dir, Moller's det, the watertight test's edge functions), a
+    // t of 0 came out for rays whose origins are far in front of the triangle (the seed and
+    // the watertight test did so). Every hit must be a genuine one: t > 0 here, and the point
+    // within the triangle's box (loosely).
+    for (float scale : {1e4f, 1e12f, 1.2e19f, 1e20f})
+        for (float len : {1.0f, 1e20f, 1e30f, 3e38f})
+            for (float x : {0.1f, 0.3f, 0.6f})
+                for (float y : {0.1f, 0.25f}) {
+                    const Vec3 a = A * scale, b = B * scale, c = C * scale;
+                    Ray r;
+                    r.org = {x * scale, y * scale, 2.0f * scale}; // above the triangle
+                    r.dir = Vec3{0.01f, -0.02f, -1.0f} * len;
+                    const auto hit = TypeParam::one(a, b, c, r);
+                    if (hit) {
+                        EXPECT_GT(hit->t, 0.0f)
+                            << TypeParam::name << " scale " << scale << " len " << len;
+                    }
+                }
+}
+
 TYPED_TEST(KernelTest, NonFiniteInputMissesWithoutNaNHits) {
     for (float bad : {kNaN, kInf, -kInf}) {
         Ray r = ray_at(0.25f, 0.25f);

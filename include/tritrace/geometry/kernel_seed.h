@@ -56,7 +56,9 @@ struct SeedKernel {
     static bool intersect(const Record& r, const RayT<T>& ray, const RayData&, T t_max,
                           Crossing<T>& out) noexcept {
         const T nr = dot(r.plane.n, ray.dir);
-        if (nr == 0)
+        // Parallel (0), or overflowed (inf: a long direction against a large normal), where
+        // t would come out as 0 and the origin's own edge values would decide: a miss.
+        if (!(std::abs(nr) > 0 && std::abs(nr) < std::numeric_limits<T>::infinity()))
             return false;
         const T t = (r.plane.d - dot(r.plane.n, ray.org)) / nr;
         if (!(t >= ray.t_min && t <= t_max)) // also rejects NaN
