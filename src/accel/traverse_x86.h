@@ -728,8 +728,9 @@ struct StreamRays {
 
 /// Sets up rays[ids[j..j+8)] (the last id repeated past n) lane by lane with setup_ray's
 /// arithmetic (IEEE divisions and products, the same choices), into lanes j..j+8 of `s`;
-/// returns the valid ones (bit l: ray j + l). Every ray has t_min >= 0. (Ray by ray,
-/// setup_ray_sse and the scatter into `s` took 8-10% of a diffuse stream's time.)
+/// returns the valid ones (bit l: ray j + l). Every ray has t_min >= 0. (Against setting up
+/// each ray with setup_ray_sse, scattering it into `s` and rebuilding the packet test's
+/// constants from its RayPre at every leaf: diffuse batches +3..23%, shadow +1..4%.)
 inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, int n,
                               StreamRays& s) {
     const Ray* p[8];
