@@ -219,13 +219,20 @@ void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) con
     if (rays.size() != hits.size())
         throw std::invalid_argument("Bvh::intersect: rays and hits differ in size");
     const detail::BvhView view = traversal_view();
-    traverse_fn(path_)(view, rays.data(), hits.data(), rays.size(), q);
-    for (std::size_t i = 0; i < rays.size(); ++i) // the walks' misses for short directions
-        if (!hits[i].found() && short_direction(rays[i])) [[unlikely]] {
-            int k = 0;
-            const Ray s = scaled(rays[i], k);
-            hits[i] = unscaled(trace_one_fn(path_)(view, s, q), k);
-        }
+    // In chunks (a multiple of the paths' own 1024-ray chunks, so the same groups and streams
+    // form), so that the look for short directions among the misses finds rays and hits
+    // still in cache.
+    constexpr std::size_t kChunk = 4096;
+    for (std::size_t c = 0; c < rays.size(); c += kChunk) {
+        const std::size_t end = std::min(rays.size(), c + kChunk);
+        traverse_fn(path_)(view, rays.data() + c, hits.data() + c, end - c, q);
+        for (std::size_t i = c; i < end; ++i) // the walks' misses for short directions
+            if (!hits[i].found() && short_direction(rays[i])) [[unlikely]] {
+                int k = 0;
+                const Ray s = scaled(rays[i], k);
+                hits[i] = unscaled(trace_one_fn(path_)(view, s, q), k);
+            }
+    }
 }
 
 void Bvh::refit(const TriangleMesh& mesh) {

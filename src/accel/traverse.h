@@ -22,14 +22,7 @@ struct BvhView {
     float radius;    ///< half the root box's diagonal
 };
 
-/// Directions shorter than this in every component: the walks' clamp of the inverse to at most
-/// 1e30 would change the box test's decisions (a slab's distances too short by the clamp's
-/// factor), so every set-up refuses them, as it does null directions, and Bvh::intersect
-/// traces them scaled by a power of two. Above it, a component below 1e-30 changes no
-/// decision: its slab's distances are off only for an origin within 1e-30 / 2^-64 (2e-11) of
-/// the scene's extent from a face, closer than a float resolves unless it is on the face,
-/// where both distances are 0.
-constexpr float kShortDirection = 0x1p-64f;
+// kShortDirection: bvh_node.h.
 
 using TraverseFn = void (*)(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                             Query q) noexcept;

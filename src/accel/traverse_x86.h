@@ -251,6 +251,29 @@ inline unsigned short_axis8(__m256 d) {
         _mm256_andnot_ps(_mm256_set1_ps(-0.0f), d), _mm256_set1_ps(kShortDirection), _CMP_LT_OQ)));
 }
 
+/// setup_ray's validity of eight rays from load_rays8, lane by lane (bit l: ray l): finite
+/// origin and direction, t_min <= t_max, a direction not shorter than kShortDirection.
+inline unsigned valid_rays8(const __m256 f[8]) {
+    const __m256 zero = _mm256_setzero_ps();
+    auto finite = [&](__m256 x) {
+        return static_cast<unsigned>(
+            _mm256_movemask_ps(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ)));
+    };
+    return finite(f[0]) & finite(f[1]) & finite(f[2]) & finite(f[4]) & finite(f[5]) & finite(f[6]) &
+           static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(f[3], f[7], _CMP_LE_OQ))) &
+           ~(short_axis8(f[4]) & short_axis8(f[5]) & short_axis8(f[6]));
+}
+
+/// setup_ray's inverse lane by lane: 0 < |d| < 1e-30 clamped to 1e-30 with d's sign, +-0 gives
+/// +-inf (IEEE division, so the same bits).
+inline __m256 inverse8(__m256 d) {
+    const __m256 sign = _mm256_set1_ps(-0.0f), tiny = _mm256_set1_ps(1e-30f);
+    const __m256 clamp = _mm256_and_ps(_mm256_cmp_ps(_mm256_andnot_ps(sign, d), tiny, _CMP_LT_OQ),
+                                       _mm256_cmp_ps(d, _mm256_setzero_ps(), _CMP_NEQ_UQ));
+    return _mm256_div_ps(_mm256_set1_ps(1.0f),
+                         _mm256_blendv_ps(d, _mm256_or_ps(_mm256_and_ps(d, sign), tiny), clamp));
+}
+
 /// rays[0..8) field by field.
 inline void load_rays8(const Ray* rays, __m256 out[8]) {
     const Ray* const p[8] = {rays,     rays + 1, rays + 2, rays + 3,
@@ -275,14 +298,8 @@ inline bool make_packet8(const Ray* rays, Packet8& P) {
     P.tmax = f[7];
     const __m256 zero = _mm256_setzero_ps();
     auto bits = [](__m256 m) { return static_cast<unsigned>(_mm256_movemask_ps(m)); };
-    auto finite = [&](__m256 x) {
-        return bits(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ));
-    };
     const unsigned valid =
-        finite(P.ox) & finite(P.oy) & finite(P.oz) & finite(dx) & finite(dy) & finite(dz) &
-        bits(_mm256_cmp_ps(P.tmin, P.tmax, _CMP_LE_OQ)) &
-        bits(_mm256_cmp_ps(P.tmin, zero, _CMP_GE_OQ)) &
-        ~(short_axis8(dx) & short_axis8(dy) & short_axis8(dz)) &
+        valid_rays8(f) & bits(_mm256_cmp_ps(P.tmin, zero, _CMP_GE_OQ)) &
         ~(bits(_mm256_cmp_ps(dx, zero, _CMP_EQ_OQ)) | bits(_mm256_cmp_ps(dy, zero, _CMP_EQ_OQ)) |
           bits(_mm256_cmp_ps(dz, zero, _CMP_EQ_OQ))); // (the hull test is not NaN-safe)
     if (valid != 0xFFu)
@@ -311,15 +328,10 @@ inline bool make_packet8(const Ray* rays, Packet8& P) {
     }
     for (int k = 0; k < 3; ++k)
         P.near_off[k] = neg[k] ? 8 : 0;
-    const __m256 tiny = _mm256_set1_ps(1e-30f), one = _mm256_set1_ps(1.0f);
-    auto inverse = [&](__m256 d, __m256 a) { // |d| < 1e-30 clamped to 1e-30, sign kept
-        const __m256 clamped = _mm256_blendv_ps(d, _mm256_or_ps(_mm256_and_ps(d, sign), tiny),
-                                                _mm256_cmp_ps(a, tiny, _CMP_LT_OQ));
-        return _mm256_div_ps(one, clamped);
-    };
-    P.ix = inverse(dx, ax);
-    P.iy = inverse(dy, ay);
-    P.iz = inverse(dz, az);
+    const __m256 one = _mm256_set1_ps(1.0f);
+    P.ix = inverse8(dx);
+    P.iy = inverse8(dy);
+    P.iz = inverse8(dz);
     const __m256 down = _mm256_set1_ps(kSlackDown), up = _mm256_set1_ps(kSlackUp);
     P.nx = _mm256_mul_ps(P.ix, down);
     P.ny = _mm256_mul_ps(P.iy, down);
@@ -741,29 +753,19 @@ inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, 
     const __m256 ox = f[0], oy = f[1], oz = f[2], dx = f[4], dy = f[5], dz = f[6];
     const __m256 zero = _mm256_setzero_ps();
     auto bits = [](__m256 m) { return static_cast<unsigned>(_mm256_movemask_ps(m)); };
-    auto finite = [&](__m256 x) {
-        return bits(_mm256_cmp_ps(_mm256_sub_ps(x, x), zero, _CMP_EQ_OQ));
-    };
-    const unsigned valid = finite(ox) & finite(oy) & finite(oz) & finite(dx) & finite(dy) &
-                           finite(dz) & bits(_mm256_cmp_ps(f[3], f[7], _CMP_LE_OQ)) &
-                           ~(short_axis8(dx) & short_axis8(dy) & short_axis8(dz));
+    const unsigned valid = valid_rays8(f);
     _mm256_store_ps(&s.org[0][j], ox);
     _mm256_store_ps(&s.org[1][j], oy);
     _mm256_store_ps(&s.org[2][j], oz);
     _mm256_store_ps(&s.t_min[j], f[3]);
     _mm256_store_ps(&s.t_max[j], f[7]);
-    const __m256 sign = _mm256_set1_ps(-0.0f), tiny = _mm256_set1_ps(1e-30f),
-                 one = _mm256_set1_ps(1.0f);
+    const __m256 sign = _mm256_set1_ps(-0.0f), one = _mm256_set1_ps(1.0f);
     const __m256 down = _mm256_set1_ps(kSlackDown), up = _mm256_set1_ps(kSlackUp);
     const __m256 d[3] = {dx, dy, dz};
     __m256 a[3];
-    for (int k = 0; k < 3; ++k) { // setup_ray's inverse: 0 < |d| < 1e-30 clamped, sign kept
+    for (int k = 0; k < 3; ++k) {
         a[k] = _mm256_andnot_ps(sign, d[k]);
-        const __m256 clamped =
-            _mm256_blendv_ps(d[k], _mm256_or_ps(_mm256_and_ps(d[k], sign), tiny),
-                             _mm256_and_ps(_mm256_cmp_ps(a[k], tiny, _CMP_LT_OQ),
-                                           _mm256_cmp_ps(d[k], zero, _CMP_NEQ_UQ)));
-        const __m256 inv = _mm256_div_ps(one, clamped);
+        const __m256 inv = inverse8(d[k]);
         _mm256_store_ps(&s.inv_near[k][j], _mm256_mul_ps(inv, down));
         _mm256_store_ps(&s.inv_far[k][j], _mm256_mul_ps(inv, up));
     }

@@ -6,6 +6,17 @@
 
 namespace tritrace {
 
+namespace detail {
+/// Directions shorter than this in every component: the walks' clamp of the inverse to at most
+/// 1e30 would change the box test's decisions (a slab's distances too short by the clamp's
+/// factor), so every set-up refuses them, as it does null directions, and Bvh::intersect
+/// traces them scaled by a power of two (the generic traverse() enters every box for them). Above
+/// it, a component below 1e-30 changes no decision: its slab's distances are off only for an origin
+/// within 1e-30 / 2^-64 (2e-11) of the scene's extent from a face, closer than a float resolves
+/// unless it is on the face, where both distances are 0.
+constexpr float kShortDirection = 0x1p-64f;
+} // namespace detail
+
 /// A reference to a child: an inner node, a leaf (a run of triangle packets) or nothing.
 /// Leaf: bit 31 set, bits 27..30 hold the packet count minus one (1..16 packets), bits 0..26 the
 /// first packet. Inner: the node index (< 2^31).

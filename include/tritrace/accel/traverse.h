@@ -23,8 +23,9 @@ Hit traverse(const Bvh& bvh, const Ray& ray, TriangleTest&& test) noexcept {
     int near_off[3];
     // A direction shorter than 2^-64 in every component: the inverse's clamp below would cut
     // boxes short, so such a ray (t of 1e19 and more) tests every box as entered.
-    const bool every_box = std::fabs(ray.dir.x) < 0x1p-64f && std::fabs(ray.dir.y) < 0x1p-64f &&
-                           std::fabs(ray.dir.z) < 0x1p-64f;
+    constexpr float s = detail::kShortDirection;
+    const bool every_box =
+        std::fabs(ray.dir.x) < s && std::fabs(ray.dir.y) < s && std::fabs(ray.dir.z) < s;
     for (int k = 0; k < 3; ++k) {
         float d = ray.dir[k];
         if (d != 0 && std::fabs(d) < 1e-30f) // an exact 0 keeps 1 / 0 = inf (Bvh's walks)
