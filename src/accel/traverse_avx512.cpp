@@ -10,9 +10,11 @@
 #include <immintrin.h>
 
 // GCC 12's AVX-512 intrinsics start from _mm512_undefined_ps(), which -Wmaybe-uninitialized
-// reports once they are inlined into loops (GCC bug 105593); the values are always defined.
+// (or, depending on inlining, -Wuninitialized) reports once they are inlined into loops (GCC
+// bug 105593); the values are always defined.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #endif
 
 namespace tritrace::detail {
@@ -396,25 +398,51 @@ inline unsigned group_child(const Bvh8Node& n, int c, const Group16& G, __m512 b
     return _mm512_cmp_ps_mask(t_near, t_far, _CMP_LE_OQ);
 }
 
-/// One triangle (lane `tri` of `pk`) against the lanes in `active`; updates `best` where it is
-/// closer (ties to the lower id) and returns those lanes.
-inline unsigned group_triangle(const TriPacket4& pk, int tri, const Group16& G, unsigned active,
-                               Best16& best) {
-    const __m512 a_kx = _mm512_sub_ps(_mm512_set1_ps(pk.p[0][G.kx][tri]), G.okx);
-    const __m512 a_ky = _mm512_sub_ps(_mm512_set1_ps(pk.p[0][G.ky][tri]), G.oky);
-    const __m512 a_kz = _mm512_sub_ps(_mm512_set1_ps(pk.p[0][G.kz][tri]), G.okz);
-    const __m512 b_kx = _mm512_sub_ps(_mm512_set1_ps(pk.p[1][G.kx][tri]), G.okx);
-    const __m512 b_ky = _mm512_sub_ps(_mm512_set1_ps(pk.p[1][G.ky][tri]), G.oky);
-    const __m512 b_kz = _mm512_sub_ps(_mm512_set1_ps(pk.p[1][G.kz][tri]), G.okz);
-    const __m512 c_kx = _mm512_sub_ps(_mm512_set1_ps(pk.p[2][G.kx][tri]), G.okx);
-    const __m512 c_ky = _mm512_sub_ps(_mm512_set1_ps(pk.p[2][G.ky][tri]), G.oky);
-    const __m512 c_kz = _mm512_sub_ps(_mm512_set1_ps(pk.p[2][G.kz][tri]), G.okz);
-    const __m512 ax = _mm512_sub_ps(a_kx, _mm512_mul_ps(G.sx, a_kz));
-    const __m512 ay = _mm512_sub_ps(a_ky, _mm512_mul_ps(G.sy, a_kz));
-    const __m512 bx = _mm512_sub_ps(b_kx, _mm512_mul_ps(G.sx, b_kz));
-    const __m512 by = _mm512_sub_ps(b_ky, _mm512_mul_ps(G.sy, b_kz));
-    const __m512 cx = _mm512_sub_ps(c_kx, _mm512_mul_ps(G.sx, c_kz));
-    const __m512 cy = _mm512_sub_ps(c_ky, _mm512_mul_ps(G.sy, c_kz));
+/// The lanes in `zm` of the edge functions U, V, W recomputed in double from the sheared corners
+/// (as WatertightKernel<float> does where a float one is exactly 0).
+inline void redo_in_double(unsigned zm, __m512 ax, __m512 ay, __m512 bx, __m512 by, __m512 cx,
+                           __m512 cy, __m512& U, __m512& V, __m512& W) {
+    alignas(64) float axs[16], ays[16], bxs[16], bys[16], cxs[16], cys[16], us[16], vs[16], ws[16];
+    _mm512_store_ps(axs, ax);
+    _mm512_store_ps(ays, ay);
+    _mm512_store_ps(bxs, bx);
+    _mm512_store_ps(bys, by);
+    _mm512_store_ps(cxs, cx);
+    _mm512_store_ps(cys, cy);
+    _mm512_store_ps(us, U);
+    _mm512_store_ps(vs, V);
+    _mm512_store_ps(ws, W);
+    for (int l = 0; l < 16; ++l)
+        if (zm & (1u << l))
+            edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l], vs[l],
+                                  ws[l]);
+    U = _mm512_load_ps(us);
+    V = _mm512_load_ps(vs);
+    W = _mm512_load_ps(ws);
+}
+
+/// The corners of 16 ray-triangle pairs, translated to each lane's ray origin and permuted to
+/// its (kx, ky, kz): a[k] is corner 0's axis k, etc.
+struct Corners16 {
+    __m512 a[3], b[3], c[3];
+};
+
+/// The 16 lanes' ray constants for the watertight test.
+struct Rays16 {
+    __m512 sx, sy, sz, tmin, tmax;
+};
+
+/// The watertight test in 16 lanes, operation for operation as WatertightKernel<float> and the
+/// 4-lane packet test: the lanes of `active` that hit with t in [tmin, tmax], their t in `t`,
+/// and (where some lane hits) u and v.
+inline unsigned watertight16(const Corners16& k, const Rays16& r, unsigned active, __m512& t,
+                             __m512& u, __m512& v) {
+    const __m512 ax = _mm512_sub_ps(k.a[0], _mm512_mul_ps(r.sx, k.a[2]));
+    const __m512 ay = _mm512_sub_ps(k.a[1], _mm512_mul_ps(r.sy, k.a[2]));
+    const __m512 bx = _mm512_sub_ps(k.b[0], _mm512_mul_ps(r.sx, k.b[2]));
+    const __m512 by = _mm512_sub_ps(k.b[1], _mm512_mul_ps(r.sy, k.b[2]));
+    const __m512 cx = _mm512_sub_ps(k.c[0], _mm512_mul_ps(r.sx, k.c[2]));
+    const __m512 cy = _mm512_sub_ps(k.c[1], _mm512_mul_ps(r.sy, k.c[2]));
     __m512 U = _mm512_sub_ps(_mm512_mul_ps(cx, by), _mm512_mul_ps(cy, bx));
     __m512 V = _mm512_sub_ps(_mm512_mul_ps(ax, cy), _mm512_mul_ps(ay, cx));
     __m512 W = _mm512_sub_ps(_mm512_mul_ps(bx, ay), _mm512_mul_ps(by, ax));
@@ -423,64 +451,262 @@ inline unsigned group_triangle(const TriPacket4& pk, int tri, const Group16& G, 
         (static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_EQ_OQ)) |
          _mm512_cmp_ps_mask(V, zero, _CMP_EQ_OQ) | _mm512_cmp_ps_mask(W, zero, _CMP_EQ_OQ)) &
         active;
+    unsigned inside;
     if (zm) { // rare: an edge function exactly 0 in float; redo those lanes in double
-        alignas(64) float axs[16], ays[16], bxs[16], bys[16], cxs[16], cys[16], us[16], vs[16],
-            ws[16];
-        _mm512_store_ps(axs, ax);
-        _mm512_store_ps(ays, ay);
-        _mm512_store_ps(bxs, bx);
-        _mm512_store_ps(bys, by);
-        _mm512_store_ps(cxs, cx);
-        _mm512_store_ps(cys, cy);
-        _mm512_store_ps(us, U);
-        _mm512_store_ps(vs, V);
-        _mm512_store_ps(ws, W);
-        for (int l = 0; l < 16; ++l)
-            if (zm & (1u << l))
-                edge_functions_double(axs[l], ays[l], bxs[l], bys[l], cxs[l], cys[l], us[l], vs[l],
-                                      ws[l]);
-        U = _mm512_load_ps(us);
-        V = _mm512_load_ps(vs);
-        W = _mm512_load_ps(ws);
+        redo_in_double(zm, ax, ay, bx, by, cx, cy, U, V, W);
+        const unsigned neg = static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_LT_OQ)) |
+                             _mm512_cmp_ps_mask(V, zero, _CMP_LT_OQ) |
+                             _mm512_cmp_ps_mask(W, zero, _CMP_LT_OQ);
+        const unsigned pos = static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_GT_OQ)) |
+                             _mm512_cmp_ps_mask(V, zero, _CMP_GT_OQ) |
+                             _mm512_cmp_ps_mask(W, zero, _CMP_GT_OQ);
+        inside = ~(neg & pos) & active;
+    } else { // no zero: all of one sign is the same sign bit (as the 4-lane test)
+        const __m512i iu = _mm512_castps_si512(U);
+        const __m512i mixed = _mm512_or_si512(_mm512_xor_si512(iu, _mm512_castps_si512(V)),
+                                              _mm512_xor_si512(iu, _mm512_castps_si512(W)));
+        inside = _mm512_testn_epi32_mask(mixed, _mm512_set1_epi32(INT32_MIN)) & active;
     }
-    const unsigned neg = static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_LT_OQ)) |
-                         _mm512_cmp_ps_mask(V, zero, _CMP_LT_OQ) |
-                         _mm512_cmp_ps_mask(W, zero, _CMP_LT_OQ);
-    const unsigned pos = static_cast<unsigned>(_mm512_cmp_ps_mask(U, zero, _CMP_GT_OQ)) |
-                         _mm512_cmp_ps_mask(V, zero, _CMP_GT_OQ) |
-                         _mm512_cmp_ps_mask(W, zero, _CMP_GT_OQ);
-    const unsigned inside = ~(neg & pos) & active;
     if (!inside)
         return 0;
     const __m512 det = _mm512_add_ps(_mm512_add_ps(U, V), W);
-    const __m512 T = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(U, _mm512_mul_ps(G.sz, a_kz)),
-                                                 _mm512_mul_ps(V, _mm512_mul_ps(G.sz, b_kz))),
-                                   _mm512_mul_ps(W, _mm512_mul_ps(G.sz, c_kz)));
+    const __m512 T = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(U, _mm512_mul_ps(r.sz, k.a[2])),
+                                                 _mm512_mul_ps(V, _mm512_mul_ps(r.sz, k.b[2]))),
+                                   _mm512_mul_ps(W, _mm512_mul_ps(r.sz, k.c[2])));
     const __m512 inv = _mm512_div_ps(_mm512_set1_ps(1.0f), det);
-    const __m512 tt = _mm512_mul_ps(T, inv);
-    const __m512i prim = _mm512_set1_epi32(static_cast<int>(pk.prim[tri]));
+    t = _mm512_mul_ps(T, inv);
     const __m512 abs_det = _mm512_abs_ps(det); // 0 < |det| < inf, as WatertightKernel
-    const __mmask16 ok = _mm512_cmp_ps_mask(abs_det, zero, _CMP_GT_OQ) &
-                         _mm512_cmp_ps_mask(abs_det, _mm512_set1_ps(__builtin_inff()), _CMP_LT_OQ) &
-                         _mm512_cmp_ps_mask(tt, G.tmin, _CMP_GE_OQ) &
-                         _mm512_cmp_ps_mask(tt, best.t, _CMP_LE_OQ) & inside;
+    const unsigned ok = _mm512_cmp_ps_mask(abs_det, zero, _CMP_GT_OQ) &
+                        _mm512_cmp_ps_mask(abs_det, _mm512_set1_ps(__builtin_inff()), _CMP_LT_OQ) &
+                        _mm512_cmp_ps_mask(t, r.tmin, _CMP_GE_OQ) &
+                        _mm512_cmp_ps_mask(t, r.tmax, _CMP_LE_OQ) & inside;
+    if (ok) {
+        u = _mm512_mul_ps(V, inv);
+        v = _mm512_mul_ps(W, inv);
+    }
+    return ok;
+}
+
+/// One triangle (lane `tri` of `pk`) against the lanes in `active`; updates `best` where it is
+/// closer (ties to the lower id) and returns those lanes.
+inline unsigned group_triangle(const TriPacket4& pk, int tri, const Group16& G, unsigned active,
+                               Best16& best) {
+    const int axis[3] = {G.kx, G.ky, G.kz};
+    const __m512 org[3] = {G.okx, G.oky, G.okz};
+    Corners16 k;
+    for (int i = 0; i < 3; ++i) {
+        k.a[i] = _mm512_sub_ps(_mm512_set1_ps(pk.p[0][axis[i]][tri]), org[i]);
+        k.b[i] = _mm512_sub_ps(_mm512_set1_ps(pk.p[1][axis[i]][tri]), org[i]);
+        k.c[i] = _mm512_sub_ps(_mm512_set1_ps(pk.p[2][axis[i]][tri]), org[i]);
+    }
+    __m512 tt, u, v;
+    const __mmask16 ok = static_cast<__mmask16>(
+        watertight16(k, Rays16{G.sx, G.sy, G.sz, G.tmin, best.t}, active, tt, u, v));
     if (!ok)
         return 0;
+    const __m512i prim = _mm512_set1_epi32(static_cast<int>(pk.prim[tri]));
     const __mmask16 closer = _mm512_mask_cmp_ps_mask(ok, tt, best.t, _CMP_LT_OQ) |
                              (_mm512_mask_cmp_ps_mask(ok, tt, best.t, _CMP_EQ_OQ) &
                               _mm512_cmplt_epu32_mask(prim, best.prim));
     best.t = _mm512_mask_mov_ps(best.t, closer, tt);
-    best.u = _mm512_mask_mov_ps(best.u, closer, _mm512_mul_ps(V, inv));
-    best.v = _mm512_mask_mov_ps(best.v, closer, _mm512_mul_ps(W, inv));
+    best.u = _mm512_mask_mov_ps(best.u, closer, u);
+    best.v = _mm512_mask_mov_ps(best.v, closer, v);
     best.prim = _mm512_mask_mov_epi32(best.prim, closer, prim);
     return closer;
 }
+
+// ---- four rays against a packet's four triangles ---------------------------------------------
+// A leaf reached by only a few rays of a group or stream tests them four at a time: ray q of the
+// four in lanes 4q..4q+3 against the packet's four triangles, one watertight16 per packet
+// instead of one per triangle (or per ray).
+
+/// The next (up to) four rays of `m` (not empty), taken from it: their ids in `ray` (the first
+/// repeated where fewer), lane l of the result holding ray[l / 4]; `active` gets their lanes.
+inline __m512i take_four(std::uint32_t& m, int ray[4], unsigned& active) {
+    ray[0] = __builtin_ctz(m); // m is not empty
+    m &= m - 1;
+    __m512i ids = _mm512_set1_epi32(ray[0]);
+    active = 0xF;
+    for (int q = 1; q < 4; ++q) {
+        const __mmask16 quarter = static_cast<__mmask16>(0xFu << (4 * q));
+        if (m) {
+            ray[q] = __builtin_ctz(m);
+            m &= m - 1;
+            active |= quarter;
+            ids = _mm512_mask_set1_epi32(ids, quarter, ray[q]);
+        } else {
+            ray[q] = ray[0];
+        }
+    }
+    return ids;
+}
+
+/// Lane l: lane (or stream column entry) ids[l] of v (16 lanes) or col (32 floats).
+inline __m512 lanes_of(__m512 v, __m512i ids) {
+    return _mm512_permutexvar_ps(ids, v);
+}
+inline __m512 lanes_of(const float* col, __m512i ids) {
+    return _mm512_permutex2var_ps(_mm512_loadu_ps(col), ids, _mm512_loadu_ps(col + 16));
+}
+inline __m512i lanes_of(const std::int32_t* col, __m512i ids) {
+    return _mm512_permutex2var_epi32(_mm512_loadu_si512(col), ids, _mm512_loadu_si512(col + 16));
+}
+
+/// The hits of one four-ray pass (lanes `ok`; t, u, v per lane) into per-ray results: the
+/// closest (ties to the lower id), or for any-hit queries each ray's first in lane order.
+/// Returns the rays (bits of their ids) whose result changed.
+template <bool AnyHit>
+inline std::uint32_t merge_four(unsigned ok, __m512 t, __m512 u, __m512 v, const int ray[4],
+                                const TriPacket4& pk, float* best_t, float* best_u, float* best_v,
+                                std::uint32_t* best_prim) {
+    alignas(64) float ts[16], us[16], vs[16];
+    _mm512_store_ps(ts, t);
+    _mm512_store_ps(us, u);
+    _mm512_store_ps(vs, v);
+    std::uint32_t changed = 0;
+    while (ok) {
+        const int l = __builtin_ctz(ok);
+        const int i = ray[l >> 2];
+        const std::uint32_t prim = pk.prim[l & 3];
+        if constexpr (AnyHit)
+            ok &= ~(0xFu << (l & ~3)); // the ray's other lanes
+        else
+            ok &= ok - 1;
+        if (AnyHit || ts[l] < best_t[i] || (ts[l] == best_t[i] && prim < best_prim[i])) {
+            best_t[i] = ts[l];
+            best_u[i] = us[l];
+            best_v[i] = vs[l];
+            best_prim[i] = prim;
+            changed |= 1u << i;
+        }
+    }
+    return changed;
+}
+
+/// The AVX-512 path's stream leaves: a leaf reached by two or more rays of an octant stream
+/// (traverse_x86.h) tests them four at a time. Each ray keeps its own permutation (an octant
+/// stream mixes dominant axes): a lane's corner coordinates come from the packet's 12 floats of
+/// that corner by one permute with the lane's axis indices (diffuse batches: the bunny +3..5%,
+/// the engine +2%, the others within 1%).
+struct StreamOps : Ops {
+    /// The rays in `m` (two or more, none in `done`) against the `count` packets at `pk`, as
+    /// trace_stream's own leaf loop: lowers s.t_max and sets best_u/v/prim where a hit is
+    /// closer, or for any-hit queries records a ray's first hit and adds it to `done`.
+    template <bool AnyHit>
+    static void stream_leaf(const TriPacket4* pk, std::uint32_t count, StreamRays& s,
+                            std::uint32_t m, float* best_u, float* best_v, std::uint32_t* best_prim,
+                            std::uint32_t& done) {
+        const __m512i tri = _mm512_set_epi32(3, 2, 1, 0, 3, 2, 1, 0, 3, 2, 1, 0, 3, 2, 1, 0);
+        do {
+            int ray[4];
+            unsigned active;
+            const __m512i ids = take_four(m, ray, active);
+            const __m512 org[3] = {lanes_of(s.ok[0], ids), lanes_of(s.ok[1], ids),
+                                   lanes_of(s.ok[2], ids)};
+            Rays16 r{lanes_of(s.shear[0], ids), lanes_of(s.shear[1], ids),
+                     lanes_of(s.shear[2], ids), lanes_of(s.t_min, ids), lanes_of(s.t_max, ids)};
+            const __m512i axis[3] = {_mm512_add_epi32(lanes_of(s.axis4[0], ids), tri),
+                                     _mm512_add_epi32(lanes_of(s.axis4[1], ids), tri),
+                                     _mm512_add_epi32(lanes_of(s.axis4[2], ids), tri)};
+            for (std::uint32_t k = 0; k < count && active; ++k) {
+                // A corner's 12 floats (x, y, z of four triangles) and the 4 after them, which
+                // no index selects (the next corner's, or the ids: inside the packet).
+                const __m512 pa = _mm512_loadu_ps(&pk[k].p[0][0][0]),
+                             pb = _mm512_loadu_ps(&pk[k].p[1][0][0]),
+                             pc = _mm512_loadu_ps(&pk[k].p[2][0][0]);
+                Corners16 c;
+                for (int i = 0; i < 3; ++i) {
+                    c.a[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pa), org[i]);
+                    c.b[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pb), org[i]);
+                    c.c[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pc), org[i]);
+                }
+                __m512 t, u, v;
+                const unsigned ok = watertight16(c, r, active, t, u, v);
+                if (!ok)
+                    continue;
+                const std::uint32_t changed =
+                    merge_four<AnyHit>(ok, t, u, v, ray, pk[k], s.t_max, best_u, best_v, best_prim);
+                if constexpr (AnyHit) {
+                    done |= changed;
+                    for (int q = 0; q < 4; ++q)
+                        if (changed >> ray[q] & 1)
+                            active &= ~(0xFu << (4 * q));
+                } else {
+                    r.tmax = lanes_of(s.t_max, ids);
+                }
+            }
+        } while (m);
+    }
+};
+
+/// A leaf's packets against the few rays of a group in `active`, four at a time (in the 16-ray
+/// group test, below, each triangle costs a pass over 16 lanes however few rays are live); as
+/// group_leaf.
+template <bool AnyHit>
+inline unsigned group_leaf_few(const BvhView& bvh, std::uint32_t ref, const Group16& G,
+                               unsigned active, Best16& best) {
+    const std::uint32_t first = ref & ((1u << 27) - 1);
+    const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+    alignas(64) float bt[16], bu[16], bv[16];
+    alignas(64) std::uint32_t bp[16];
+    _mm512_store_ps(bt, best.t);
+    _mm512_store_ps(bu, best.u);
+    _mm512_store_ps(bv, best.v);
+    _mm512_store_si512(bp, best.prim);
+    std::uint32_t changed = 0, m = active;
+    const int axis[3] = {G.kx, G.ky, G.kz};
+    do {
+        int ray[4];
+        unsigned lanes;
+        const __m512i ids = take_four(m, ray, lanes);
+        const __m512 org[3] = {lanes_of(G.okx, ids), lanes_of(G.oky, ids), lanes_of(G.okz, ids)};
+        Rays16 r{lanes_of(G.sx, ids), lanes_of(G.sy, ids), lanes_of(G.sz, ids),
+                 lanes_of(G.tmin, ids), lanes_of(_mm512_load_ps(bt), ids)};
+        for (std::uint32_t k = 0; k < count && lanes; ++k) {
+            const TriPacket4& pk = bvh.packets[first + k];
+            Corners16 c;
+            for (int i = 0; i < 3; ++i) {
+                c.a[i] =
+                    _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(pk.p[0][axis[i]])), org[i]);
+                c.b[i] =
+                    _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(pk.p[1][axis[i]])), org[i]);
+                c.c[i] =
+                    _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(pk.p[2][axis[i]])), org[i]);
+            }
+            __m512 t, u, v;
+            const unsigned ok = watertight16(c, r, lanes, t, u, v);
+            if (!ok)
+                continue;
+            const std::uint32_t now = merge_four<AnyHit>(ok, t, u, v, ray, pk, bt, bu, bv, bp);
+            changed |= now;
+            if constexpr (AnyHit) {
+                for (int q = 0; q < 4; ++q)
+                    if (now >> ray[q] & 1)
+                        lanes &= ~(0xFu << (4 * q));
+            } else {
+                r.tmax = lanes_of(_mm512_load_ps(bt), ids);
+            }
+        }
+    } while (m);
+    if (changed) {
+        best.t = _mm512_load_ps(bt);
+        best.u = _mm512_load_ps(bu);
+        best.v = _mm512_load_ps(bv);
+        best.prim = _mm512_load_si512(bp);
+    }
+    return changed;
+}
+
+/// Leaves reached by at most this many live rays of a group test them four at a time.
+constexpr int kFewRays = 8;
 
 /// A leaf's triangles against the lanes in `active`; returns the lanes whose best hit changed.
 /// Any-hit: stops at the first hit of every lane.
 template <bool AnyHit>
 inline unsigned group_leaf(const BvhView& bvh, std::uint32_t ref, const Group16& G, unsigned active,
                            Best16& best) {
+    if (__builtin_popcount(active) <= kFewRays)
+        return group_leaf_few<AnyHit>(bvh, ref, G, active, best);
     const std::uint32_t first = ref & ((1u << 27) - 1);
     const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
     unsigned changed = 0;
@@ -746,7 +972,7 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
         for (; i < end; ++i) // the last few rays
             rest[n_rest++] = static_cast<std::uint32_t>(i - c);
         if (n_rest)
-            trace_streams<Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
+            trace_streams<StreamOps>(bvh, rays + c, hits + c, rest, n_rest, q);
     }
 }
 

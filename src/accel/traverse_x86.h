@@ -736,6 +736,9 @@ struct StreamRays {
     // the packet test's: origin and shear along kx, ky, kz, and RayPre::off
     alignas(32) float ok[3][kStreamSize], shear[3][kStreamSize];
     std::ptrdiff_t off[kStreamSize][3];
+    // the same permutation as lane bases in a corner's 12 floats (4 kx, 4 ky, 4 kz), for a
+    // leaf test of several rays in vector lanes (Ops::stream_leaf)
+    alignas(32) std::int32_t axis4[3][kStreamSize];
 };
 
 /// Sets up rays[ids[j..j+8)] (the last id repeated past n) lane by lane with setup_ray's
@@ -800,6 +803,9 @@ inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, 
         s.off[j + l][0] = kx * kAxis;
         s.off[j + l][1] = ky * kAxis;
         s.off[j + l][2] = kz * kAxis;
+        s.axis4[0][j + l] = 4 * kx;
+        s.axis4[1][j + l] = 4 * ky;
+        s.axis4[2][j + l] = 4 * kz;
     }
     const int lanes = n - j < 8 ? n - j : 8;
     return valid & ((1u << lanes) - 1);
@@ -944,6 +950,16 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
                 continue;
             const std::uint32_t first = ref & ((1u << 27) - 1);
             const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
+            if constexpr (requires(std::uint32_t * p, float* f) {
+                              Ops::template stream_leaf<AnyHit>(bvh.packets, count, s, m, f, f, p,
+                                                                done);
+                          }) {
+                if (m & (m - 1)) { // two or more rays: in vector lanes together
+                    Ops::template stream_leaf<AnyHit>(bvh.packets + first, count, s, m, best_u,
+                                                      best_v, best_prim, done);
+                    m = 0;
+                }
+            }
             while (m) {
                 const int i = __builtin_ctz(m);
                 m &= m - 1;
