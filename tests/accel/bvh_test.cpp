@@ -815,6 +815,41 @@ TEST(Bvh, WatertightThroughVerticesAndEdgesOfClosedMesh) {
     }
 }
 
+TEST(Bvh, BatchesThroughVerticesAndEdgesAreWatertightAndMatchSingleRays) {
+    // Rays from inside a closed sphere at its vertices and edge midpoints, where edge functions
+    // come out exactly 0, in batches: in mesh order (neighbouring targets: coherent groups, and
+    // stream leaves reached by several rays of mixed permutations) and shuffled (incoherent
+    // streams); every hit must be the single-ray one, and none may leak.
+    const TriangleMesh sphere = test::make_icosphere(4);
+    Bvh bvh = Bvh::build(sphere);
+    std::vector<Ray> rays;
+    for (const Vec3 org : {Vec3{0.05f, -0.02f, 0.01f}, Vec3{0, 0, 0}, Vec3{-0.3f, 0.2f, 0.4f}})
+        test::for_each_vertex_and_edge_midpoint(sphere, [&](const Vec3& target) {
+            Ray r;
+            r.org = org;
+            r.dir = target - org;
+            rays.push_back(r);
+        });
+    std::vector<Ray> shuffled = rays;
+    std::shuffle(shuffled.begin(), shuffled.end(), std::mt19937_64(7));
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        for (const std::vector<Ray>* set : {&rays, &shuffled})
+            for (Query q : {Query::Closest, Query::AnyHit}) {
+                std::vector<Hit> hits(set->size());
+                bvh.intersect(*set, hits, q);
+                std::size_t leaks = 0;
+                for (std::size_t i = 0; i < set->size(); ++i) {
+                    leaks += hits[i].found() ? 0 : 1;
+                    if (q == Query::Closest)
+                        expect_same_hit(hits[i], bvh.intersect((*set)[i]), i);
+                }
+                EXPECT_EQ(leaks, 0u) << to_string(p) << (set == &rays ? " in order" : " shuffled")
+                                     << (q == Query::Closest ? " closest" : " any-hit");
+            }
+    }
+}
+
 TEST(Bvh, RefitFollowsMovedVertices) {
     TriangleMesh mesh = test::make_random_triangles(11, 300);
     Bvh bvh = Bvh::build(mesh);
