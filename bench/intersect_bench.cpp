@@ -3,6 +3,7 @@
 // as rays/s. Every variant is checked against the double-precision oracle before it is timed;
 // a wrong answer aborts the benchmark instead of printing a number.
 #include "../tests/support/generators.h"
+#include "packet_kernels.h"
 
 #include <tritrace/accel/brute_force.h>
 #include <tritrace/accel/bvh.h>
@@ -15,6 +16,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <type_traits>
 
 namespace tritrace {
 namespace {
@@ -84,6 +86,126 @@ void BM_Kernel(benchmark::State& state) {
 BENCHMARK_TEMPLATE(BM_Kernel, WatertightKernel);
 BENCHMARK_TEMPLATE(BM_Kernel, MollerKernel);
 BENCHMARK_TEMPLATE(BM_Kernel, SeedKernel);
+
+/// The three tests four triangles at a time in the same lane-by-lane layout (packet_kernels.h):
+/// ray i against the packet holding triangle i, so each call is four ray-triangle tests, one
+/// of them aimed at its triangle. Items are ray-triangle tests. The watertight test's per-ray
+/// permutation and shear are set up before the timed loop, as a BVH walk sets them up once per
+/// ray for all the packets it tests.
+template <template <typename> class K, class Packet>
+void BM_Packet4(benchmark::State& state) {
+    const KernelData& d = kernel_data();
+    const std::size_t n = d.mesh.triangle_count() / bench::W * bench::W;
+    std::vector<typename K<float>::Record> recs;
+    std::vector<Packet> packets(n / bench::W);
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto c = d.mesh.corners(i);
+        recs.push_back(K<float>::prepare(c[0], c[1], c[2]));
+        packets[i / bench::W].set(static_cast<int>(i % bench::W), recs.back());
+    }
+    std::vector<WatertightRay<float>> shear;
+    for (std::size_t i = 0; i < n; ++i)
+        shear.push_back(WatertightRay<float>::make(d.rays[i].dir));
+    auto test = [&](std::size_t i, bench::F& t) {
+        if constexpr (std::is_same_v<Packet, bench::WatertightPacket>)
+            return packets[i / bench::W].intersect(d.rays[i], shear[i], t);
+        else
+            return packets[i / bench::W].intersect(d.rays[i], t);
+    };
+    // Every lane must give the scalar kernel's answer, bit for bit.
+    std::size_t hits = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        bench::F t;
+        const std::uint32_t m = test(i, t);
+        const auto& ray = d.rays[i];
+        for (int l = 0; l < bench::W; ++l) {
+            Crossing<float> c{};
+            const std::size_t tri = i / bench::W * bench::W + static_cast<std::size_t>(l);
+            const bool want =
+                K<float>::intersect(recs[tri], ray, K<float>::prepare(ray), ray.t_max, c);
+            if (want != ((m >> l & 1) != 0) || (want && c.t != t[l])) {
+                state.SkipWithError("packet test disagrees with the scalar kernel");
+                return;
+            }
+            hits += want;
+        }
+    }
+    for (auto _ : state) {
+        std::uint32_t any = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            bench::F t;
+            any += static_cast<std::uint32_t>(__builtin_popcount(test(i, t)));
+            benchmark::DoNotOptimize(t);
+        }
+        benchmark::DoNotOptimize(any);
+    }
+    state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n * bench::W));
+    state.counters["hit_fraction"] = double(hits) / double(n * bench::W);
+}
+BENCHMARK_TEMPLATE(BM_Packet4, WatertightKernel, bench::WatertightPacket);
+BENCHMARK_TEMPLATE(BM_Packet4, MollerKernel, bench::MollerPacket);
+BENCHMARK_TEMPLATE(BM_Packet4, SeedKernel, bench::SeedPacket);
+
+/// Havel & Herout's division-free form of the seed's planes, four triangles at a time; its
+/// arithmetic is not the seed kernel's, so hits are checked against the double-precision
+/// oracle (hit/miss may differ only for rays within 1e-4 of an edge, t within 1e-4).
+void BM_Packet4HavelHerout(benchmark::State& state) {
+    const KernelData& d = kernel_data();
+    const std::size_t n = d.mesh.triangle_count() / bench::W * bench::W;
+    std::vector<bench::HavelHeroutPacket> packets(n / bench::W);
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto c = d.mesh.corners(i);
+        packets[i / bench::W].set(static_cast<int>(i % bench::W),
+                                  SeedKernel<float>::prepare(c[0], c[1], c[2]));
+    }
+    std::size_t hits = 0, edge_cases = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        bench::F t;
+        const std::uint32_t m = packets[i / bench::W].intersect(d.rays[i], t);
+        const Rayd ray{Vec3d(d.rays[i].org), 0.0, Vec3d(d.rays[i].dir)};
+        for (int l = 0; l < bench::W; ++l) {
+            const auto p = d.mesh.corners(i / bench::W * bench::W + static_cast<std::size_t>(l));
+            const auto rd =
+                WatertightKernel<double>::prepare(Vec3d(p[0]), Vec3d(p[1]), Vec3d(p[2]));
+            Crossing<double> want{};
+            const bool want_hit = WatertightKernel<double>::intersect(
+                rd, ray, WatertightKernel<double>::prepare(ray), ray.t_max, want);
+            const bool got = (m >> l & 1) != 0;
+            // Within 1e-4 of an edge: the seed's three edge planes in double at the plane hit.
+            const auto sd = SeedKernel<double>::prepare(Vec3d(p[0]), Vec3d(p[1]), Vec3d(p[2]));
+            const double th = (sd.plane.d - dot(sd.plane.n, ray.org)) / dot(sd.plane.n, ray.dir);
+            const Vec3d hp = ray.org + ray.dir * th;
+            const bool near_edge =
+                std::min({std::fabs(sd.edge_u.eval(hp)), std::fabs(sd.edge_v.eval(hp)),
+                          std::fabs(sd.edge_w.eval(hp))}) < 1e-4;
+            if (got != want_hit) {
+                if (!near_edge) {
+                    state.SkipWithError("Havel-Herout packet disagrees with the double oracle");
+                    return;
+                }
+                ++edge_cases;
+            } else if (got && std::fabs(t[l] - want.t) > 1e-4 * std::max(1.0, want.t)) {
+                state.SkipWithError("Havel-Herout packet's t disagrees with the double oracle");
+                return;
+            }
+            hits += got;
+        }
+    }
+    for (auto _ : state) {
+        std::uint32_t any = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            bench::F t;
+            any += static_cast<std::uint32_t>(
+                __builtin_popcount(packets[i / bench::W].intersect(d.rays[i], t)));
+            benchmark::DoNotOptimize(t);
+        }
+        benchmark::DoNotOptimize(any);
+    }
+    state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n * bench::W));
+    state.counters["hit_fraction"] = double(hits) / double(n * bench::W);
+    state.counters["edge_disagreements"] = double(edge_cases);
+}
+BENCHMARK(BM_Packet4HavelHerout);
 
 /// A closed, displaced sphere of 80K triangles with primary, diffuse and shadow rays.
 struct TraverseData {
