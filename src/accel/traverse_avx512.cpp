@@ -173,6 +173,13 @@ constexpr int kSingleBelow = 2;
 constexpr int kSingleBelowWide = 8;
 constexpr float kWideBeam = 4.0f;
 constexpr float kPacketBeam = 1.0f; // any-hit beams wider than this many limits go to streams
+// Nodes and leaves that at most kFewLanes live lanes of a group reach are tested ray by ray
+// (each lane against the node's eight boxes at once, as a stream's rays) and four rays at a
+// time (against a packet's four triangles), instead of one pass over all sixteen lanes per box
+// or triangle. (Against no such switch: camera rays of the icoblob +9%, sphereflake +7%,
+// suzanne +4%, the soup's shadow rays +5%; with 16, every node and leaf, the bunny's camera
+// rays lost 16% and its shadow rays 9%.)
+constexpr int kFewLanes = 8;
 // (1 limit: packets 1.5x streams on the 3.7K-triangle bunny, 1.06x on the 110K engine, equal on
 // the million-triangle scenes; at 4 limits they lost 10-20% there)
 
@@ -697,15 +704,12 @@ inline unsigned group_leaf_few(const BvhView& bvh, std::uint32_t ref, const Grou
     return changed;
 }
 
-/// Leaves reached by at most this many live rays of a group test them four at a time.
-constexpr int kFewRays = 8;
-
 /// A leaf's triangles against the lanes in `active`; returns the lanes whose best hit changed.
 /// Any-hit: stops at the first hit of every lane.
 template <bool AnyHit>
 inline unsigned group_leaf(const BvhView& bvh, std::uint32_t ref, const Group16& G, unsigned active,
                            Best16& best) {
-    if (__builtin_popcount(active) <= kFewRays)
+    if (__builtin_popcount(active) <= kFewLanes)
         return group_leaf_few<AnyHit>(bvh, ref, G, active, best);
     const std::uint32_t first = ref & ((1u << 27) - 1);
     const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
@@ -816,6 +820,20 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
     int sp = 0;
     std::uint32_t ref = bvh.root;
     unsigned mask = G.valid;
+    // The lanes' box constants as a stream's columns, for nodes reached by few lanes: each
+    // lane then tests the node's eight boxes at once (stream_node) instead of each box
+    // costing a pass over all sixteen lanes.
+    StreamRays S;
+    _mm512_store_ps(S.org[0], G.ox);
+    _mm512_store_ps(S.org[1], G.oy);
+    _mm512_store_ps(S.org[2], G.oz);
+    _mm512_store_ps(S.inv_near[0], G.nx);
+    _mm512_store_ps(S.inv_near[1], G.ny);
+    _mm512_store_ps(S.inv_near[2], G.nz);
+    _mm512_store_ps(S.inv_far[0], G.fx);
+    _mm512_store_ps(S.inv_far[1], G.fy);
+    _mm512_store_ps(S.inv_far[2], G.fz);
+    _mm512_store_ps(S.t_min, G.tmin);
     for (;;) {
         if (__builtin_popcount(mask) < single_below) {
             finish_single<Ops, AnyHit>(bvh, rays, ref, mask, best);
@@ -827,6 +845,41 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
                 done |= changed;
                 if (done == G.valid)
                     return;
+            }
+        } else if (__builtin_popcount(mask) <= kFewLanes) {
+            const Bvh8Node& node = bvh.nodes[ref];
+            _mm512_store_ps(S.t_max, best.t);
+            __m256 dist;
+            alignas(32) std::uint32_t child_rays[8];
+            alignas(32) float child_dist[8];
+            _mm256_store_si256(reinterpret_cast<__m256i*>(child_rays),
+                               stream_node<!AnyHit>(node, S, G.near_off, mask, &dist));
+            if constexpr (!AnyHit)
+                _mm256_store_ps(child_dist, dist);
+            GroupEntry kids[8];
+            int nk = 0;
+            for (int c = 0; c < 8; ++c) {
+                const unsigned m = child_rays[c];
+                if (!m)
+                    continue;
+                const GroupEntry e{node.child[c].bits, m, AnyHit ? 0.0f : child_dist[c]};
+                int j = nk++;
+                if constexpr (!AnyHit) // nearest last
+                    while (j > 0 && kids[j - 1].dist < e.dist) {
+                        kids[j] = kids[j - 1];
+                        --j;
+                    }
+                kids[j] = e;
+            }
+            if (nk > 0) {
+                for (int i = 0; i + 1 < nk; ++i) {
+                    if constexpr (!AnyHit) // every lane's entry is at least the nearest's
+                        _mm512_store_ps(near[sp], _mm512_set1_ps(kids[i].dist));
+                    stack[sp++] = kids[i];
+                }
+                ref = kids[nk - 1].ref;
+                mask = kids[nk - 1].mask;
+                continue;
             }
         } else {
             const Bvh8Node& node = bvh.nodes[ref];
@@ -853,7 +906,8 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
             }
             if (nk > 0) {
                 for (int i = 0; i + 1 < nk; ++i) {
-                    _mm512_store_ps(near[sp], kid_near[i]);
+                    if constexpr (!AnyHit)
+                        _mm512_store_ps(near[sp], kid_near[i]);
                     stack[sp++] = kids[i];
                 }
                 ref = kids[nk - 1].ref;
