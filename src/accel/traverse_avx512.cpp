@@ -198,6 +198,25 @@ struct Best16 {
     __m512i prim;
 };
 
+/// A group's best hits as arrays, for the code that updates them lane by lane.
+struct BestLanes {
+    alignas(64) float t[16], u[16], v[16];
+    alignas(64) std::uint32_t prim[16];
+
+    explicit BestLanes(const Best16& b) {
+        _mm512_store_ps(t, b.t);
+        _mm512_store_ps(u, b.u);
+        _mm512_store_ps(v, b.v);
+        _mm512_store_si512(prim, b.prim);
+    }
+    void store(Best16& b) const {
+        b.t = _mm512_load_ps(t);
+        b.u = _mm512_load_ps(u);
+        b.v = _mm512_load_ps(v);
+        b.prim = _mm512_load_si512(prim);
+    }
+};
+
 // Bitwise float operations without AVX-512DQ (only F and VL are required).
 inline __m512 and_ps(__m512 a, __m512 b) {
     return _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)));
@@ -654,12 +673,7 @@ inline unsigned group_leaf_few(const BvhView& bvh, std::uint32_t ref, const Grou
                                unsigned active, Best16& best) {
     const std::uint32_t first = ref & ((1u << 27) - 1);
     const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
-    alignas(64) float bt[16], bu[16], bv[16];
-    alignas(64) std::uint32_t bp[16];
-    _mm512_store_ps(bt, best.t);
-    _mm512_store_ps(bu, best.u);
-    _mm512_store_ps(bv, best.v);
-    _mm512_store_si512(bp, best.prim);
+    BestLanes b(best);
     std::uint32_t changed = 0, m = active;
     const int axis[3] = {G.kx, G.ky, G.kz};
     do {
@@ -668,7 +682,7 @@ inline unsigned group_leaf_few(const BvhView& bvh, std::uint32_t ref, const Grou
         const __m512i ids = take_four(m, ray, lanes);
         const __m512 org[3] = {lanes_of(G.okx, ids), lanes_of(G.oky, ids), lanes_of(G.okz, ids)};
         Rays16 r{lanes_of(G.sx, ids), lanes_of(G.sy, ids), lanes_of(G.sz, ids),
-                 lanes_of(G.tmin, ids), lanes_of(_mm512_load_ps(bt), ids)};
+                 lanes_of(G.tmin, ids), lanes_of(_mm512_load_ps(b.t), ids)};
         for (std::uint32_t k = 0; k < count && lanes; ++k) {
             const TriPacket4& pk = bvh.packets[first + k];
             Corners16 c;
@@ -684,23 +698,20 @@ inline unsigned group_leaf_few(const BvhView& bvh, std::uint32_t ref, const Grou
             const unsigned ok = watertight16(c, r, lanes, t, u, v);
             if (!ok)
                 continue;
-            const std::uint32_t now = merge_four<AnyHit>(ok, t, u, v, ray, pk, bt, bu, bv, bp);
+            const std::uint32_t now =
+                merge_four<AnyHit>(ok, t, u, v, ray, pk, b.t, b.u, b.v, b.prim);
             changed |= now;
             if constexpr (AnyHit) {
                 for (int q = 0; q < 4; ++q)
                     if (now >> ray[q] & 1)
                         lanes &= ~(0xFu << (4 * q));
             } else {
-                r.tmax = lanes_of(_mm512_load_ps(bt), ids);
+                r.tmax = lanes_of(_mm512_load_ps(b.t), ids);
             }
         }
     } while (m);
-    if (changed) {
-        best.t = _mm512_load_ps(bt);
-        best.u = _mm512_load_ps(bu);
-        best.v = _mm512_load_ps(bv);
-        best.prim = _mm512_load_si512(bp);
-    }
+    if (changed)
+        b.store(best);
     return changed;
 }
 
@@ -776,12 +787,7 @@ void trace_hull16(const BvhView& bvh, const Group16& G, const RayHull& H, Best16
 template <class Ops, bool AnyHit>
 void finish_single(const BvhView& bvh, const Ray* rays, std::uint32_t from, unsigned lanes,
                    Best16& best) {
-    alignas(64) float t[16], u[16], v[16];
-    alignas(64) std::uint32_t p[16];
-    _mm512_store_ps(t, best.t);
-    _mm512_store_ps(u, best.u);
-    _mm512_store_ps(v, best.v);
-    _mm512_store_si512(p, best.prim);
+    BestLanes b(best);
     while (lanes) {
         const int l = __builtin_ctz(lanes);
         lanes &= lanes - 1;
@@ -789,19 +795,16 @@ void finish_single(const BvhView& bvh, const Ray* rays, std::uint32_t from, unsi
         __builtin_memcpy(r, &rays[l], sizeof r);
         Walker<Ops> w;
         typename Ops::RayRegs regs;
-        if (!w.resume(r, from, t[l], u[l], v[l], p[l], regs))
+        if (!w.resume(r, from, b.t[l], b.u[l], b.v[l], b.prim[l], regs))
             continue;
         while (w.template step<AnyHit, false, false>(bvh, nullptr, regs)) {
         }
-        t[l] = w.best_t;
-        u[l] = w.best_u;
-        v[l] = w.best_v;
-        p[l] = w.best_prim;
+        b.t[l] = w.best_t;
+        b.u[l] = w.best_u;
+        b.v[l] = w.best_v;
+        b.prim[l] = w.best_prim;
     }
-    best.t = _mm512_load_ps(t);
-    best.u = _mm512_load_ps(u);
-    best.v = _mm512_load_ps(v);
-    best.prim = _mm512_load_si512(p);
+    b.store(best);
 }
 
 struct GroupEntry {
@@ -824,16 +827,16 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
     // lane then tests the node's eight boxes at once (stream_node) instead of each box
     // costing a pass over all sixteen lanes.
     StreamRays S;
-    _mm512_store_ps(S.org[0], G.ox);
-    _mm512_store_ps(S.org[1], G.oy);
-    _mm512_store_ps(S.org[2], G.oz);
-    _mm512_store_ps(S.inv_near[0], G.nx);
-    _mm512_store_ps(S.inv_near[1], G.ny);
-    _mm512_store_ps(S.inv_near[2], G.nz);
-    _mm512_store_ps(S.inv_far[0], G.fx);
-    _mm512_store_ps(S.inv_far[1], G.fy);
-    _mm512_store_ps(S.inv_far[2], G.fz);
-    _mm512_store_ps(S.t_min, G.tmin);
+    _mm512_storeu_ps(S.org[0], G.ox);
+    _mm512_storeu_ps(S.org[1], G.oy);
+    _mm512_storeu_ps(S.org[2], G.oz);
+    _mm512_storeu_ps(S.inv_near[0], G.nx);
+    _mm512_storeu_ps(S.inv_near[1], G.ny);
+    _mm512_storeu_ps(S.inv_near[2], G.nz);
+    _mm512_storeu_ps(S.inv_far[0], G.fx);
+    _mm512_storeu_ps(S.inv_far[1], G.fy);
+    _mm512_storeu_ps(S.inv_far[2], G.fz);
+    _mm512_storeu_ps(S.t_min, G.tmin);
     for (;;) {
         if (__builtin_popcount(mask) < single_below) {
             finish_single<Ops, AnyHit>(bvh, rays, ref, mask, best);
@@ -848,7 +851,7 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
             }
         } else if (__builtin_popcount(mask) <= kFewLanes) {
             const Bvh8Node& node = bvh.nodes[ref];
-            _mm512_store_ps(S.t_max, best.t);
+            _mm512_storeu_ps(S.t_max, best.t);
             __m256 dist;
             alignas(32) std::uint32_t child_rays[8];
             alignas(32) float child_dist[8];
