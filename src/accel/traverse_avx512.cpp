@@ -609,6 +609,47 @@ inline std::uint32_t merge_four(unsigned ok, __m512 t, __m512 u, __m512 v, const
     return changed;
 }
 
+/// The rays in `m` (not empty) against the `count` packets at `pk`, four at a time, into the
+/// per-ray results best_t/u/v/prim (indexed by ray id; best_t is also each ray's t_max).
+/// `rays(ids, org, r)` gives lane l the constants of ray ids[l] (origin along kx, ky, kz, and
+/// the shear, t_min and t_max in `r`), `tmax(ids)` their t_max again after a hit lowered some,
+/// and `corners(p, org, c)` the packet's corners,
+/// translated by `org` and permuted to each lane's axes. Any-hit: a ray stops at its first hit.
+/// Returns the rays whose result changed.
+template <bool AnyHit, class Rays, class TMax, class Corners>
+inline std::uint32_t four_ray_leaf(const TriPacket4* pk, std::uint32_t count, std::uint32_t m,
+                                   Rays&& rays, TMax&& tmax, Corners&& corners, float* best_t,
+                                   float* best_u, float* best_v, std::uint32_t* best_prim) {
+    std::uint32_t changed = 0;
+    do {
+        int ray[4];
+        unsigned lanes;
+        const __m512i ids = take_four(m, ray, lanes);
+        __m512 org[3];
+        Rays16 r;
+        rays(ids, org, r);
+        for (std::uint32_t k = 0; k < count && lanes; ++k) {
+            Corners16 c;
+            corners(pk[k], org, c);
+            __m512 t, u, v;
+            const unsigned ok = watertight16(c, r, lanes, t, u, v);
+            if (!ok)
+                continue;
+            const std::uint32_t now =
+                merge_four<AnyHit>(ok, t, u, v, ray, pk[k], best_t, best_u, best_v, best_prim);
+            changed |= now;
+            if constexpr (AnyHit) {
+                for (int q = 0; q < 4; ++q)
+                    if (now >> ray[q] & 1)
+                        lanes &= ~(0xFu << (4 * q));
+            } else {
+                r.tmax = tmax(ids);
+            }
+        }
+    } while (m);
+    return changed;
+}
+
 /// The AVX-512 path's stream leaves: a leaf reached by two or more rays of an octant stream
 /// (traverse_x86.h) tests them four at a time. Each ray keeps its own permutation (an octant
 /// stream mixes dominant axes): a lane's corner coordinates come from the packet's 12 floats of
@@ -623,93 +664,66 @@ struct StreamOps : Ops {
                             std::uint32_t m, float* best_u, float* best_v, std::uint32_t* best_prim,
                             std::uint32_t& done) {
         const __m512i tri = _mm512_set_epi32(3, 2, 1, 0, 3, 2, 1, 0, 3, 2, 1, 0, 3, 2, 1, 0);
-        do {
-            int ray[4];
-            unsigned active;
-            const __m512i ids = take_four(m, ray, active);
-            const __m512 org[3] = {lanes_of(s.ok[0], ids), lanes_of(s.ok[1], ids),
-                                   lanes_of(s.ok[2], ids)};
-            Rays16 r{lanes_of(s.shear[0], ids), lanes_of(s.shear[1], ids),
-                     lanes_of(s.shear[2], ids), lanes_of(s.t_min, ids), lanes_of(s.t_max, ids)};
-            const __m512i axis[3] = {_mm512_add_epi32(lanes_of(s.axis4[0], ids), tri),
-                                     _mm512_add_epi32(lanes_of(s.axis4[1], ids), tri),
-                                     _mm512_add_epi32(lanes_of(s.axis4[2], ids), tri)};
-            for (std::uint32_t k = 0; k < count && active; ++k) {
-                // A corner's 12 floats (x, y, z of four triangles) and the 4 after them, which
-                // no index selects (the next corner's, or the ids: inside the packet).
-                const __m512 pa = _mm512_loadu_ps(&pk[k].p[0][0][0]),
-                             pb = _mm512_loadu_ps(&pk[k].p[1][0][0]),
-                             pc = _mm512_loadu_ps(&pk[k].p[2][0][0]);
-                Corners16 c;
-                for (int i = 0; i < 3; ++i) {
-                    c.a[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pa), org[i]);
-                    c.b[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pb), org[i]);
-                    c.c[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pc), org[i]);
-                }
-                __m512 t, u, v;
-                const unsigned ok = watertight16(c, r, active, t, u, v);
-                if (!ok)
-                    continue;
-                const std::uint32_t changed =
-                    merge_four<AnyHit>(ok, t, u, v, ray, pk[k], s.t_max, best_u, best_v, best_prim);
-                if constexpr (AnyHit) {
-                    done |= changed;
-                    for (int q = 0; q < 4; ++q)
-                        if (changed >> ray[q] & 1)
-                            active &= ~(0xFu << (4 * q));
-                } else {
-                    r.tmax = lanes_of(s.t_max, ids);
-                }
+        __m512i axis[3];
+        auto rays = [&](__m512i ids, __m512 org[3], Rays16& r) {
+            for (int i = 0; i < 3; ++i) {
+                org[i] = lanes_of(s.ok[i], ids);
+                axis[i] = _mm512_add_epi32(lanes_of(s.axis4[i], ids), tri);
             }
-        } while (m);
+            r.sx = lanes_of(s.shear[0], ids);
+            r.sy = lanes_of(s.shear[1], ids);
+            r.sz = lanes_of(s.shear[2], ids);
+            r.tmin = lanes_of(s.t_min, ids);
+            r.tmax = lanes_of(s.t_max, ids);
+        };
+        auto tmax = [&](__m512i ids) { return lanes_of(s.t_max, ids); };
+        auto corners = [&](const TriPacket4& p, const __m512 org[3], Corners16& c) {
+            // A corner's 12 floats (x, y, z of four triangles) and the 4 after them, which no
+            // index selects (the next corner's, or the ids: inside the packet).
+            const __m512 pa = _mm512_loadu_ps(&p.p[0][0][0]), pb = _mm512_loadu_ps(&p.p[1][0][0]),
+                         pc = _mm512_loadu_ps(&p.p[2][0][0]);
+            for (int i = 0; i < 3; ++i) {
+                c.a[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pa), org[i]);
+                c.b[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pb), org[i]);
+                c.c[i] = _mm512_sub_ps(_mm512_permutexvar_ps(axis[i], pc), org[i]);
+            }
+        };
+        const std::uint32_t changed = four_ray_leaf<AnyHit>(pk, count, m, rays, tmax, corners,
+                                                            s.t_max, best_u, best_v, best_prim);
+        if constexpr (AnyHit)
+            done |= changed;
     }
 };
 
 /// A leaf's packets against the few rays of a group in `active`, four at a time (in the 16-ray
 /// group test, below, each triangle costs a pass over 16 lanes however few rays are live); as
-/// group_leaf.
+/// group_leaf. One permutation for the group: each corner axis is broadcast per 128-bit block.
 template <bool AnyHit>
 inline unsigned group_leaf_few(const BvhView& bvh, std::uint32_t ref, const Group16& G,
                                unsigned active, Best16& best) {
-    const std::uint32_t first = ref & ((1u << 27) - 1);
-    const std::uint32_t count = ((ref >> 27) & 0xFu) + 1;
     BestLanes b(best);
-    std::uint32_t changed = 0, m = active;
     const int axis[3] = {G.kx, G.ky, G.kz};
-    do {
-        int ray[4];
-        unsigned lanes;
-        const __m512i ids = take_four(m, ray, lanes);
-        const __m512 org[3] = {lanes_of(G.okx, ids), lanes_of(G.oky, ids), lanes_of(G.okz, ids)};
-        Rays16 r{lanes_of(G.sx, ids), lanes_of(G.sy, ids), lanes_of(G.sz, ids),
-                 lanes_of(G.tmin, ids), lanes_of(_mm512_load_ps(b.t), ids)};
-        for (std::uint32_t k = 0; k < count && lanes; ++k) {
-            const TriPacket4& pk = bvh.packets[first + k];
-            Corners16 c;
-            for (int i = 0; i < 3; ++i) {
-                c.a[i] =
-                    _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(pk.p[0][axis[i]])), org[i]);
-                c.b[i] =
-                    _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(pk.p[1][axis[i]])), org[i]);
-                c.c[i] =
-                    _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(pk.p[2][axis[i]])), org[i]);
-            }
-            __m512 t, u, v;
-            const unsigned ok = watertight16(c, r, lanes, t, u, v);
-            if (!ok)
-                continue;
-            const std::uint32_t now =
-                merge_four<AnyHit>(ok, t, u, v, ray, pk, b.t, b.u, b.v, b.prim);
-            changed |= now;
-            if constexpr (AnyHit) {
-                for (int q = 0; q < 4; ++q)
-                    if (now >> ray[q] & 1)
-                        lanes &= ~(0xFu << (4 * q));
-            } else {
-                r.tmax = lanes_of(_mm512_load_ps(b.t), ids);
-            }
+    auto rays = [&](__m512i ids, __m512 org[3], Rays16& r) {
+        org[0] = lanes_of(G.okx, ids);
+        org[1] = lanes_of(G.oky, ids);
+        org[2] = lanes_of(G.okz, ids);
+        r.sx = lanes_of(G.sx, ids);
+        r.sy = lanes_of(G.sy, ids);
+        r.sz = lanes_of(G.sz, ids);
+        r.tmin = lanes_of(G.tmin, ids);
+        r.tmax = lanes_of(_mm512_load_ps(b.t), ids);
+    };
+    auto tmax = [&](__m512i ids) { return lanes_of(_mm512_load_ps(b.t), ids); };
+    auto corners = [&](const TriPacket4& p, const __m512 org[3], Corners16& c) {
+        for (int i = 0; i < 3; ++i) {
+            c.a[i] = _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(p.p[0][axis[i]])), org[i]);
+            c.b[i] = _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(p.p[1][axis[i]])), org[i]);
+            c.c[i] = _mm512_sub_ps(_mm512_broadcast_f32x4(_mm_load_ps(p.p[2][axis[i]])), org[i]);
         }
-    } while (m);
+    };
+    const std::uint32_t changed =
+        four_ray_leaf<AnyHit>(bvh.packets + (ref & ((1u << 27) - 1)), ((ref >> 27) & 0xFu) + 1,
+                              active, rays, tmax, corners, b.t, b.u, b.v, b.prim);
     if (changed)
         b.store(best);
     return changed;
@@ -849,56 +863,19 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
                 if (done == G.valid)
                     return;
             }
-        } else if (__builtin_popcount(mask) <= kFewLanes) {
-            const Bvh8Node& node = bvh.nodes[ref];
-            _mm512_storeu_ps(S.t_max, best.t);
-            __m256 dist;
-            alignas(32) std::uint32_t child_rays[8];
-            alignas(32) float child_dist[8];
-            _mm256_store_si256(reinterpret_cast<__m256i*>(child_rays),
-                               stream_node<!AnyHit>(node, S, G.near_off, mask, &dist));
-            if constexpr (!AnyHit)
-                _mm256_store_ps(child_dist, dist);
-            GroupEntry kids[8];
-            int nk = 0;
-            for (int c = 0; c < 8; ++c) {
-                const unsigned m = child_rays[c];
-                if (!m)
-                    continue;
-                const GroupEntry e{node.child[c].bits, m, AnyHit ? 0.0f : child_dist[c]};
-                int j = nk++;
-                if constexpr (!AnyHit) // nearest last
-                    while (j > 0 && kids[j - 1].dist < e.dist) {
-                        kids[j] = kids[j - 1];
-                        --j;
-                    }
-                kids[j] = e;
-            }
-            if (nk > 0) {
-                for (int i = 0; i + 1 < nk; ++i) {
-                    if constexpr (!AnyHit) // every lane's entry is at least the nearest's
-                        _mm512_store_ps(near[sp], _mm512_set1_ps(kids[i].dist));
-                    stack[sp++] = kids[i];
-                }
-                ref = kids[nk - 1].ref;
-                mask = kids[nk - 1].mask;
-                continue;
-            }
         } else {
+            // The entered children nearest last, with their lanes and the lanes' entry
+            // distances: each box against all 16 lanes, or (at most kFewLanes live) each live
+            // lane against the eight boxes, whose entries then keep the nearest lane's distance
+            // for all (a lower bound, so the pop test stays conservative).
             const Bvh8Node& node = bvh.nodes[ref];
             GroupEntry kids[8];
             __m512 kid_near[8];
             int nk = 0;
-            for (int c = 0; c < 8; ++c) {
-                if (node.child[c].bits == kEmptyRef)
-                    continue;
-                __m512 t_near;
-                const unsigned m = group_child(node, c, G, best.t, t_near) & mask;
-                if (!m)
-                    continue;
-                const GroupEntry e{node.child[c].bits, m, AnyHit ? 0.0f : lane_min(t_near, m)};
+            auto add = [&](int c, unsigned m, float dist, __m512 t_near) {
+                const GroupEntry e{node.child[c].bits, m, dist};
                 int j = nk++;
-                if constexpr (!AnyHit) // nearest last
+                if constexpr (!AnyHit)
                     while (j > 0 && kids[j - 1].dist < e.dist) {
                         kids[j] = kids[j - 1];
                         kid_near[j] = kid_near[j - 1];
@@ -906,6 +883,30 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
                     }
                 kids[j] = e;
                 kid_near[j] = t_near;
+            };
+            if (__builtin_popcount(mask) <= kFewLanes) {
+                _mm512_storeu_ps(S.t_max, best.t);
+                __m256 dist;
+                alignas(32) std::uint32_t child_rays[8];
+                alignas(32) float child_dist[8];
+                _mm256_store_si256(reinterpret_cast<__m256i*>(child_rays),
+                                   stream_node<!AnyHit>(node, S, G.near_off, mask, &dist));
+                if constexpr (!AnyHit)
+                    _mm256_store_ps(child_dist, dist);
+                for (int c = 0; c < 8; ++c)
+                    if (child_rays[c]) {
+                        const float d = AnyHit ? 0.0f : child_dist[c];
+                        add(c, child_rays[c], d, _mm512_set1_ps(d));
+                    }
+            } else {
+                for (int c = 0; c < 8; ++c) {
+                    if (node.child[c].bits == kEmptyRef)
+                        continue;
+                    __m512 t_near;
+                    const unsigned m = group_child(node, c, G, best.t, t_near) & mask;
+                    if (m)
+                        add(c, m, AnyHit ? 0.0f : lane_min(t_near, m), t_near);
+                }
             }
             if (nk > 0) {
                 for (int i = 0; i + 1 < nk; ++i) {
