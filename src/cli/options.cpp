@@ -151,7 +151,8 @@ void add_render_options(CLI::App& app, RenderArgs& a) {
 }
 
 void add_trace_options(CLI::App& app, TraceArgs& a) {
-    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
+    app.add_option("scene", a.scene, "Scene file (.obj, .gltf, .glb, .ply, .stl or .json)")
+        ->required();
     app.add_option("rays", a.rays, "Ray file (.rays, see docs/formats.md)")->required();
     app.add_option("-o,--output", a.output, "Hit file to write (.hits)")->required();
     app.add_flag("--occlusion", a.occlusion, "Any-hit queries: is anything hit in [t_min, t_max]?");
@@ -162,13 +163,15 @@ void add_trace_options(CLI::App& app, TraceArgs& a) {
 }
 
 void add_info_options(CLI::App& app, InfoArgs& a) {
-    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
+    app.add_option("scene", a.scene, "Scene file (.obj, .gltf, .glb, .ply, .stl or .json)")
+        ->required();
     app.add_flag("--json", a.json, "Print one JSON object instead of text");
     add_max_input_option(app, a.max_input_mb);
 }
 
 void add_rays_options(CLI::App& app, RaysArgs& a) {
-    app.add_option("scene", a.scene, "Scene file (.obj or .ply)")->required();
+    app.add_option("scene", a.scene, "Scene file (.obj, .gltf, .glb, .ply, .stl or .json)")
+        ->required();
     app.add_option("-o,--output", a.output, "Ray file to write (.rays)")->required();
     app.add_option(
            "--kind", a.kind,

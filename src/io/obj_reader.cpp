@@ -45,8 +45,27 @@ public:
             ++line;
             const char* nl =
                 static_cast<const char*>(std::memchr(text_.data() + pos, '\n', text_.size() - pos));
-            const std::size_t end = nl ? static_cast<std::size_t>(nl - text_.data()) : text_.size();
-            if (auto err = parse_line(text_.substr(pos, end - pos), line))
+            std::size_t end = nl ? static_cast<std::size_t>(nl - text_.data()) : text_.size();
+            std::string_view s = text_.substr(pos, end - pos);
+            const std::size_t first_line = line;
+            if (continues(s)) {
+                // A backslash at the end of a line joins the next one (the OBJ specification's
+                // line continuation); rare, so the joined line is copied.
+                joined_.clear();
+                while (continues(s) && end < text_.size()) {
+                    joined_.append(s.substr(0, s.find_last_of('\\')));
+                    joined_.push_back(' ');
+                    pos = end + 1;
+                    ++line;
+                    nl = static_cast<const char*>(
+                        std::memchr(text_.data() + pos, '\n', text_.size() - pos));
+                    end = nl ? static_cast<std::size_t>(nl - text_.data()) : text_.size();
+                    s = text_.substr(pos, end - pos);
+                }
+                joined_.append(continues(s) ? s.substr(0, s.find_last_of('\\')) : s);
+                s = joined_;
+            }
+            if (auto err = parse_line(s, first_line))
                 return *err;
             pos = end + 1;
         }
@@ -58,6 +77,18 @@ public:
     }
 
 private:
+    /// Whether a line ends in a backslash (before any trailing spaces or carriage return). Not
+    /// comments: one ending in a Windows path must not swallow the next line.
+    static bool continues(std::string_view s) {
+        const std::size_t first = s.find_first_not_of(" \t\r\v\f");
+        if (first == std::string_view::npos || s[first] == '#')
+            return false;
+        std::size_t n = s.size();
+        while (n > 0 && detail::is_space(s[n - 1]))
+            --n;
+        return n > 0 && s[n - 1] == '\\';
+    }
+
     std::optional<Error> parse_line(std::string_view s, std::size_t line) {
         detail::Cursor c{s, 0};
         c.skip_space();
@@ -339,6 +370,7 @@ private:
     SceneDesc* scene_;
     LoadLimits limits_;
     TriangleMesh mesh_;
+    std::string joined_; // a logical line joined from continued ones
     std::vector<std::uint32_t> corners_, corner_uv_, corner_n_;
     // With attributes:
     std::vector<Vec2> uvs_;

@@ -54,6 +54,24 @@ TEST(Obj, NegativeIndicesCountFromVerticesSoFar) {
     EXPECT_EQ(m->triangles[1], (Tri{0, 1, 3}));
 }
 
+TEST(Obj, BackslashJoinsLinesButNotInComments) {
+    // The specification's line continuation, with CRLF and spaces after the backslash; a
+    // comment ending in a backslash (a Windows path) does not swallow the vertex after it.
+    const auto m = parse_obj("v 0 0 0\nv 1 \\\r\n 0 0\n# C:\\models\\\nv 0 1 0\n"
+                             "f 1 \\  \n 2 \\\n 3\nv 1 1 0\nf 2 4 3 \\");
+    ASSERT_TRUE(m) << m.error().to_string();
+    ASSERT_EQ(m->vertex_count(), 4u);
+    EXPECT_EQ(m->vertices[1], (Vec3{1, 0, 0}));
+    EXPECT_EQ(m->vertices[2], (Vec3{0, 1, 0}));
+    ASSERT_EQ(m->triangle_count(), 2u);
+    EXPECT_EQ(m->triangles[0], (Tri{0, 1, 2}));
+    EXPECT_EQ(m->triangles[1], (Tri{1, 3, 2})); // the file ends in a backslash
+    // An error in a joined line names the line it started on.
+    const auto bad = parse_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n 9\n", "j.obj");
+    ASSERT_FALSE(bad);
+    EXPECT_EQ(bad.error().line, 4u);
+}
+
 TEST(Obj, KeepsDegenerateTrianglesWithTheirIds) {
     const auto m = parse_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 1 1\nf 1 2 3\n");
     ASSERT_TRUE(m);
