@@ -733,11 +733,10 @@ struct StreamEntry {
 struct StreamRays {
     alignas(32) float org[3][kStreamSize], inv_near[3][kStreamSize], inv_far[3][kStreamSize];
     alignas(32) float t_min[kStreamSize], t_max[kStreamSize];
-    // the packet test's: origin and shear along kx, ky, kz, and RayPre::off
+    // the packet test's: origin and shear along kx, ky, kz, and the permutation as lane bases
+    // in a corner's 12 floats (4 kx, 4 ky, 4 kz): lane indices for a leaf test of several rays
+    // in vector lanes (Ops::stream_leaf), four times RayPre::off for one ray's packet test
     alignas(32) float ok[3][kStreamSize], shear[3][kStreamSize];
-    std::ptrdiff_t off[kStreamSize][3];
-    // the same permutation as lane bases in a corner's 12 floats (4 kx, 4 ky, 4 kz), for a
-    // leaf test of several rays in vector lanes (Ops::stream_leaf)
     alignas(32) std::int32_t axis4[3][kStreamSize];
 };
 
@@ -791,7 +790,6 @@ inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, 
     _mm256_store_ps(&s.shear[1][j], _mm256_div_ps(_mm256_blendv_ps(dky, dkx, neg), dkz));
     _mm256_store_ps(&s.shear[2][j], _mm256_div_ps(one, dkz));
     const unsigned m0 = bits(z0), m1 = bits(z1), mn = bits(neg);
-    constexpr std::ptrdiff_t kAxis = sizeof(float[4]); // as set_shear's offsets
     for (int l = 0; l < 8; ++l) {
         const int kz = (m0 >> l & 1) ? 0 : (m1 >> l & 1) ? 1 : 2;
         int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
@@ -800,9 +798,6 @@ inline unsigned setup_stream8(const Ray* rays, const std::uint32_t* ids, int j, 
             kx = ky;
             ky = k;
         }
-        s.off[j + l][0] = kx * kAxis;
-        s.off[j + l][1] = ky * kAxis;
-        s.off[j + l][2] = kz * kAxis;
         s.axis4[0][j + l] = 4 * kx;
         s.axis4[1][j + l] = 4 * ky;
         s.axis4[2][j + l] = 4 * kz;
@@ -971,10 +966,14 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
                 g.sy = _mm_set1_ps(s.shear[1][i]);
                 g.sz = _mm_set1_ps(s.shear[2][i]);
                 g.tmin4 = _mm_set1_ps(s.t_min[i]);
+                // RayPre::off: the lane base 4k in floats is set_shear's byte offset 16k.
+                constexpr std::ptrdiff_t kFloat = sizeof(float);
+                const std::ptrdiff_t off[3] = {s.axis4[0][i] * kFloat, s.axis4[1][i] * kFloat,
+                                               s.axis4[2][i] * kFloat};
                 for (std::uint32_t k = 0; k < count; ++k) {
                     const TriPacket4& pk = bvh.packets[first + k];
                     float t[4], u[4], v[4];
-                    unsigned hit = Ops::packet(pk, g, s.off[i], s.t_max[i], t, u, v);
+                    unsigned hit = Ops::packet(pk, g, off, s.t_max[i], t, u, v);
                     if constexpr (AnyHit) {
                         if (hit) {
                             const int l = __builtin_ctz(hit);
