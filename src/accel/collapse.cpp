@@ -32,9 +32,12 @@ namespace {
 
 class Collapser {
 public:
-    Collapser(Bvh2& b, const TriangleMesh& mesh)
+    Collapser(Bvh2& b, const TriangleMesh& mesh, int max_children)
         : b_(b)
-        , mesh_(mesh) {}
+        , mesh_(mesh)
+        , max_children_(max_children < 2   ? 2
+                        : max_children > 8 ? 8
+                                           : max_children) {}
 
     WideBvh run() {
         WideBvh out;
@@ -47,7 +50,8 @@ public:
         // reuse its pages. (Bvh::build freed the references already: the tree keeps the ids.)
         // Reserved, in huge pages: a growing std::vector faults in 4 KiB pages one by one.
         leaves_.reserve(b_.leaves);
-        out.nodes.reserve(b_.inner / 3 + 1);
+        // (A wide node opens max_children - 1 binary ones at best, 3 or more on the scenes.)
+        out.nodes.reserve(b_.inner / (max_children_ < 4 ? max_children_ - 1 : 3) + 1);
         out.root = b_.nodes[0].is_leaf() ? make_leaf(b_.nodes[0]) : make_inner(0);
         LargeVector<Bvh2Node>().swap(b_.nodes); // (clear() would keep the memory)
         out.packets.resize(b_.packets);
@@ -89,10 +93,10 @@ private:
     }
 
     NodeRef make_inner(std::uint32_t bvh2_index) {
-        // Open the largest inner child until all 8 slots are used or only leaves remain.
+        // Open the largest inner child until all slots are used or only leaves remain.
         std::uint32_t kids[8] = {b_.nodes[bvh2_index].first, b_.nodes[bvh2_index].first + 1};
         int count = 2;
-        while (count < 8) {
+        while (count < max_children_) {
             int best = -1;
             float best_area = -1;
             for (int i = 0; i < count; ++i) {
@@ -132,6 +136,7 @@ private:
 
     Bvh2& b_;
     const TriangleMesh& mesh_;
+    const int max_children_;
     WideBvh* out_ = nullptr;
     std::uint32_t next_packet_ = 0;
     LargeVector<Leaf> leaves_;
@@ -139,8 +144,8 @@ private:
 
 } // namespace
 
-WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh) {
-    return Collapser(bvh2, mesh).run();
+WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh, int max_children) {
+    return Collapser(bvh2, mesh, max_children).run();
 }
 
 } // namespace tritrace::detail

@@ -206,6 +206,53 @@ TEST(Bvh, InvariantsHold) {
     }
 }
 
+TEST(Bvh, NarrowNodesKeepTheirLimitAndGiveTheOracleHitsOnEveryPath) {
+    const TriangleMesh mesh = test::make_icosphere(3);
+    const BruteForce<WatertightKernel, float> oracle(mesh);
+    std::vector<Ray> rays = test::make_random_rays(17, 1500);
+    for (std::size_t i = 0; i < 300; ++i) // from inside the sphere
+        rays[i].org = rays[i].org * 0.1f;
+    // Coherent groups for the packet walks: 16-ray fans from one origin.
+    for (int g = 0; g < 32; ++g)
+        for (int l = 0; l < 16; ++l) {
+            Ray r = rays[static_cast<std::size_t>(g)];
+            r.org = Vec3{0.1f * g - 1.5f, 0.3f, 3.0f};
+            r.dir = Vec3{0.01f * l - 0.08f, 0.005f * l, -1.0f};
+            rays.push_back(r);
+        }
+    for (std::size_t width : {2, 3, 4}) {
+        SCOPED_TRACE("max_children " + std::to_string(width));
+        BvhBuildConfig cfg;
+        cfg.max_children = width;
+        Bvh bvh = Bvh::build(mesh, cfg);
+        std::size_t full = 0;
+        for (const Bvh8Node& n : bvh.nodes()) {
+            int used = 0;
+            for (int i = 0; i < 8; ++i)
+                if (!n.child[i].empty()) {
+                    EXPECT_EQ(used, i) << "children fill the first slots";
+                    ++used;
+                }
+            EXPECT_LE(used, static_cast<int>(width));
+            full += used == static_cast<int>(width);
+        }
+        EXPECT_GT(full, bvh.nodes().size() / 2) << "most nodes use every slot they may";
+        for (SimdPath path : supported_paths()) {
+            SCOPED_TRACE(to_string(path));
+            bvh.set_simd_path(path);
+            std::vector<Hit> closest(rays.size()), any(rays.size());
+            bvh.intersect(rays, closest, Query::Closest);
+            bvh.intersect(rays, any, Query::AnyHit);
+            for (std::size_t i = 0; i < rays.size(); ++i) {
+                const Hit want = oracle.intersect(rays[i]);
+                expect_same_hit(bvh.intersect(rays[i]), want, i);
+                expect_same_hit(closest[i], want, i);
+                EXPECT_EQ(any[i].found(), want.found()) << "ray " << i;
+            }
+        }
+    }
+}
+
 // Large enough (over 2^16 triangles) for the parallel binning and the sampled binning of
 // large nodes: the tree must not depend on the thread count or on the binning code (AVX2 or
 // portable), every leaf box must hold its triangles, and the hits must be the oracle's.

@@ -19,6 +19,10 @@ struct BvhBuildConfig {
     /// Most triangles in one leaf (1..16). Leaves are stored as packets of 4 triangles, so 4 or
     /// 8 fill the SIMD lanes.
     std::size_t max_leaf_size = 8;
+    /// Most children per node (2..8; values outside are clamped). The nodes are 8-wide either
+    /// way: fewer children leave slots empty. For measuring narrower trees (docs/benchmarks.md,
+    /// "Node width"); 8 is fastest with the SIMD walks.
+    std::size_t max_children = 8;
     /// SAH cost of visiting a node, relative to one triangle test.
     float traversal_cost = 1.0f;
     /// Use the CPU's SIMD extensions (AVX2) where the builder has code for them. The tree is the
