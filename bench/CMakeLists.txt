@@ -8,10 +8,16 @@ if(benchmark_FOUND)
 endif()
 # The node-width measurement (docs/benchmarks.md, "Node width"): x86-64 with AVX2 at run time.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  add_executable(node_width node_width.cpp node_width16.cpp)
-  set_source_files_properties(node_width.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
+  add_executable(node_width node_width.cpp node_width8.cpp node_width16.cpp)
+  set_source_files_properties(node_width8.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
   set_source_files_properties(node_width16.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mavx512f")
   target_link_libraries(node_width PRIVATE tritrace fmt::fmt tritrace_warnings)
+  if(TT_BUILD_TESTS)
+    # A smoke run on the bundled example: the three widths' walks must give the library's hits.
+    add_test(NAME bench_node_width_hits
+             COMMAND node_width --repeat 1 --size 128 ${PROJECT_SOURCE_DIR}/examples/bunny.obj)
+    set_tests_properties(bench_node_width_hits PROPERTIES SKIP_RETURN_CODE 77 LABELS bench)
+  endif()
 endif()
 find_package(embree 3 QUIET)
 if(embree_FOUND)

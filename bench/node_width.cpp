@@ -12,9 +12,12 @@
 // checked bit for bit against Bvh::intersect before timing). Where the CPU has AVX-512, a third
 // tree goes through the same walk: 16-wide nodes (448 bytes) made from the 8-wide tree by opening
 // the largest children while they fit (node_width16.cpp), with one 512-bit box test. The
-// library's own walk (tuned for 8-wide nodes) is timed beside them for scale.
+// library's own walk (tuned for 8-wide nodes) is timed beside them for scale. The walk is
+// node_width_walk.h; node_width8.cpp (AVX2) and node_width16.cpp (AVX-512F) instantiate it, and
+// this driver, built for any x86-64, calls each through one function per ray, as the library's.
 //
-// Usage: node_width [--repeat N] scene.obj...   (one thread; needs AVX2)
+// Usage: node_width [--repeat N] [--size PIXELS] scene.obj...   (one thread; needs AVX2;
+// --size: the camera's width and height, 1024 by default). Exits 1 when a walk's hits differ.
 #include "node_width.h"
 
 #include <tritrace/accel/bvh.h>
@@ -23,7 +26,6 @@
 #include <tritrace/scene/scene.h>
 
 #include <fmt/core.h>
-#include <immintrin.h>
 
 #include <algorithm>
 #include <chrono>
@@ -39,95 +41,17 @@ namespace {
 using namespace tritrace;
 using namespace tritrace::bench;
 
-/// Four children: bounds[8 * axis + i] child i's lower bound, bounds[8 * axis + 4 + i] its upper.
-struct alignas(16) Bvh4Node {
-    float bounds[24];
-    NodeRef child[4];
-};
-static_assert(sizeof(Bvh4Node) == 112);
-
-/// The 8-wide nodes of a tree built with max_children = 4, as 4-wide nodes (same indices).
-std::vector<Bvh4Node> to_4_wide(const Bvh& bvh) {
-    std::vector<Bvh4Node> out(bvh.nodes().size());
-    for (std::size_t n = 0; n < out.size(); ++n) {
-        const Bvh8Node& src = bvh.nodes()[n];
-        for (int i = 4; i < 8; ++i)
-            if (!src.child[i].empty())
-                throw std::runtime_error("node_width: a node has more than 4 children");
-        for (int k = 0; k < 3; ++k)
-            for (int i = 0; i < 4; ++i) {
-                out[n].bounds[8 * k + i] = src.lo(k, i);
-                out[n].bounds[8 * k + 4 + i] = src.hi(k, i);
-            }
-        for (int i = 0; i < 4; ++i)
-            out[n].child[i] = src.child[i];
-    }
-    return out;
-}
-
-/// The box tests: bit i set when child i's box overlaps [t_min, t_max], dist[i] its entry.
-struct Boxes4 {
-    using Node = Bvh4Node;
-    static constexpr int kWidth = 4;
-    static unsigned test(const Node& n, const Setup& s, float t_max, float dist[4]) {
-        __m128 t_near = _mm_set1_ps(s.t_min), t_far = _mm_set1_ps(t_max);
-        for (int k = 0; k < 3; ++k) {
-            const float* lo = n.bounds + 8 * k + 4 * s.sign[k]; // the near planes
-            const float* hi = n.bounds + 8 * k + 4 - 4 * s.sign[k];
-            const __m128 o = _mm_set1_ps(s.org[k]);
-            t_near = _mm_max_ps(
-                _mm_mul_ps(_mm_sub_ps(_mm_load_ps(lo), o), _mm_set1_ps(s.inv_near[k])), t_near);
-            t_far = _mm_min_ps(
-                _mm_mul_ps(_mm_sub_ps(_mm_load_ps(hi), o), _mm_set1_ps(s.inv_far[k])), t_far);
-        }
-        _mm_storeu_ps(dist, t_near);
-        return static_cast<unsigned>(_mm_movemask_ps(_mm_cmple_ps(t_near, t_far)));
-    }
-};
-
-struct Boxes8 {
-    using Node = Bvh8Node;
-    static constexpr int kWidth = 8;
-    static unsigned test(const Node& n, const Setup& s, float t_max, float dist[8]) {
-        __m256 t_near = _mm256_set1_ps(s.t_min), t_far = _mm256_set1_ps(t_max);
-        for (int k = 0; k < 3; ++k) {
-            const float* lo = n.bounds + 16 * k + 8 * s.sign[k];
-            const float* hi = n.bounds + 16 * k + 8 - 8 * s.sign[k];
-            const __m256 o = _mm256_set1_ps(s.org[k]);
-            t_near = _mm256_max_ps(
-                _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(lo), o), _mm256_set1_ps(s.inv_near[k])),
-                t_near);
-            t_far = _mm256_min_ps(
-                _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(hi), o), _mm256_set1_ps(s.inv_far[k])),
-                t_far);
-        }
-        _mm256_storeu_ps(dist, t_near);
-        return static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ)));
-    }
-};
-
 /// The three trees of one scene.
 struct Trees {
     const Bvh& b4;
-    std::vector<Bvh4Node> nodes4;
+    std::shared_ptr<const Wide4> w4;
     const Bvh& b8;
     std::shared_ptr<const Wide16> w16; // null without AVX-512
 
-    template <bool Count>
     Hit trace(int width, const Ray& r, Query q, Counts* c) const {
-        const bool any = q == Query::AnyHit;
-        const TriPacket4* p4 = b4.packets().data();
-        const TriPacket4* p8 = b8.packets().data();
-        switch (width) {
-        case 4:
-            return any ? walk<Boxes4, true, Count>(nodes4.data(), p4, b4.root(), r, c)
-                       : walk<Boxes4, false, Count>(nodes4.data(), p4, b4.root(), r, c);
-        case 8:
-            return any ? walk<Boxes8, true, Count>(b8.nodes().data(), p8, b8.root(), r, c)
-                       : walk<Boxes8, false, Count>(b8.nodes().data(), p8, b8.root(), r, c);
-        default:
-            return trace_16(*w16, b8, r, q, Count ? c : nullptr);
-        }
+        return width == 4   ? trace_4(*w4, b4, r, q, c)
+               : width == 8 ? trace_8(b8, r, q, c)
+                            : trace_16(*w16, b8, r, q, c);
     }
 };
 
@@ -140,22 +64,26 @@ double median(std::vector<double> v) {
     return v[v.size() / 2];
 }
 
+constexpr int kSkipped = 77; // ctest's SKIP_RETURN_CODE (bench/CMakeLists.txt)
+
 int run(int argc, char** argv) {
-    int repeat = 5;
+    int repeat = 5, size = 1024;
     std::vector<std::string> scenes;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc)
             repeat = std::max(1, std::atoi(argv[++i]));
+        else if (!std::strcmp(argv[i], "--size") && i + 1 < argc)
+            size = std::clamp(std::atoi(argv[++i]), 1, 65536);
         else
             scenes.emplace_back(argv[i]);
     }
     if (scenes.empty()) {
-        fmt::print(stderr, "usage: node_width [--repeat N] scene.obj...\n");
+        fmt::print(stderr, "usage: node_width [--repeat N] [--size PIXELS] scene.obj...\n");
         return 2;
     }
     if (!__builtin_cpu_supports("avx2")) {
-        fmt::print(stderr, "node_width: needs a CPU with AVX2\n");
-        return 2;
+        fmt::print(stderr, "node_width: needs a CPU with AVX2 (skipped)\n");
+        return kSkipped;
     }
     const bool wide16 = __builtin_cpu_supports("avx512f");
     std::vector<int> widths{4, 8};
@@ -173,15 +101,13 @@ int run(int argc, char** argv) {
         BvhBuildConfig c4;
         c4.max_children = 4;
         const Bvh b4 = Bvh::build(*mesh, c4), b8 = Bvh::build(*mesh);
-        const Trees trees{b4, to_4_wide(b4), b8, wide16 ? make_16_wide(b8) : nullptr};
+        const Trees trees{b4, make_4_wide(b4), b8, wide16 ? make_16_wide(b8) : nullptr};
         const double tris = static_cast<double>(mesh->triangle_count());
         fmt::print(stderr, "{}: node bytes per triangle: 4-wide {:.1f}, 8-wide {:.1f}{}\n", path,
-                   trees.nodes4.size() * sizeof(Bvh4Node) / tris,
-                   b8.nodes().size() * sizeof(Bvh8Node) / tris,
-                   wide16 ? fmt::format(", 16-wide {:.1f}", node_count(*trees.w16) * 448 / tris)
-                          : "");
+                   node_bytes(*trees.w4) / tris, b8.nodes().size() * sizeof(Bvh8Node) / tris,
+                   wide16 ? fmt::format(", 16-wide {:.1f}", node_bytes(*trees.w16) / tris) : "");
         const Scene scene(*mesh);
-        const Camera camera(Camera::frame(mesh->bounds(), 1024, 1024));
+        const Camera camera(Camera::frame(mesh->bounds(), size, size));
         const std::vector<Ray> primary = make_primary_rays(camera);
         const std::string name = path.substr(path.find_last_of('/') + 1);
         for (RaySetKind kind : {RaySetKind::Primary, RaySetKind::Diffuse, RaySetKind::Shadow}) {
@@ -193,7 +119,7 @@ int run(int argc, char** argv) {
             for (std::size_t i = 0; i < rays.size(); ++i) {
                 const Hit want = b8.intersect(rays[i], q);
                 for (std::size_t w = 0; w < widths.size(); ++w) {
-                    const Hit got = trees.trace<true>(widths[w], rays[i], q, &counts[w]);
+                    const Hit got = trees.trace(widths[w], rays[i], q, &counts[w]);
                     const bool same = q == Query::AnyHit
                                           ? got.found() == want.found()
                                           : std::memcmp(&got, &want, sizeof got) == 0;
@@ -211,7 +137,7 @@ int run(int argc, char** argv) {
                     const auto t0 = std::chrono::steady_clock::now();
                     if (w < widths.size())
                         for (std::size_t i = 0; i < rays.size(); ++i)
-                            sink[i] = trees.trace<false>(widths[w], rays[i], q, nullptr);
+                            sink[i] = trees.trace(widths[w], rays[i], q, nullptr);
                     else // the library's walk
                         for (std::size_t i = 0; i < rays.size(); ++i)
                             sink[i] = b8.intersect(rays[i], q);

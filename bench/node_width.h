@@ -1,18 +1,13 @@
 // SPDX-License-Identifier: MIT
-// Private to bench/node_width*.cpp: one walk for any node width, and what it shares between the
-// widths (the set-up and the library's 4-triangle watertight test). Everything but Counts and
-// the 16-wide entry points is in an unnamed namespace: node_width16.cpp includes it compiled for
-// AVX-512, node_width.cpp for AVX2, and neither may link the other's copies.
+// Private to bench/node_width*.cpp: the entry points of the per-width files. node_width.cpp
+// (the driver, built without -m flags) calls them only after checking the CPU: node_width8.cpp
+// is built for AVX2, node_width16.cpp for AVX-512F, and each includes node_width_walk.h.
 #pragma once
 
 #include <tritrace/accel/bvh.h>
 
-#include <immintrin.h>
-
-#include <cmath>
 #include <cstdint>
 #include <memory>
-#include <utility>
 
 namespace tritrace::bench {
 
@@ -20,201 +15,17 @@ struct Counts {
     std::uint64_t nodes = 0, packets = 0;
 };
 
+/// A tree built with max_children = 4, copied into 112-byte 4-wide nodes (node_width8.cpp).
+struct Wide4;
+std::shared_ptr<const Wide4> make_4_wide(const Bvh& bvh4);
+std::size_t node_bytes(const Wide4& w);
+Hit trace_4(const Wide4& w, const Bvh& bvh4, const Ray& ray, Query q, Counts* counts);
+/// The library's 8-wide nodes through the same walk (node_width8.cpp).
+Hit trace_8(const Bvh& bvh8, const Ray& ray, Query q, Counts* counts);
 /// 16-wide nodes made from an 8-wide tree (node_width16.cpp; AVX-512F at run time).
 struct Wide16;
 std::shared_ptr<const Wide16> make_16_wide(const Bvh& bvh8);
-/// The number of nodes of the 16-wide tree (448 bytes each).
-std::size_t node_count(const Wide16& w);
+std::size_t node_bytes(const Wide16& w);
 Hit trace_16(const Wide16& w, const Bvh& bvh8, const Ray& ray, Query q, Counts* counts);
 
-namespace {
-
-constexpr float kSlackDown = 1.0f - 1.0f / (1 << 20); // as the library's walks (traverse_impl.h)
-constexpr float kSlackUp = 1.0f + 1.0f / (1 << 20);
-constexpr std::uint32_t kLeafBit = NodeRef::kLeafBit;
-
-/// What the walk needs of a ray: setup_ray's values (traverse_impl.h) for t_min >= 0.
-struct Setup {
-    float org[3], inv_near[3], inv_far[3];
-    int sign[3]; // 1 where the direction is negative
-    std::ptrdiff_t off[3];
-    float sx, sy, sz, t_min, t_max;
-};
-
-bool setup(const Ray& r, Setup& s) {
-    if (!is_valid(r) || !(r.t_min >= 0))
-        return false;
-    for (int k = 0; k < 3; ++k) {
-        float d = r.dir[k];
-        const bool neg = std::signbit(d);
-        if (d != 0 && std::fabs(d) < 1e-30f)
-            d = neg ? -1e-30f : 1e-30f;
-        const float inv = 1.0f / d;
-        s.org[k] = r.org[k];
-        s.inv_near[k] = inv * kSlackDown;
-        s.inv_far[k] = inv * kSlackUp;
-        s.sign[k] = neg ? 1 : 0;
-    }
-    const float ax = std::fabs(r.dir.x), ay = std::fabs(r.dir.y), az = std::fabs(r.dir.z);
-    const int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-    int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
-    if (r.dir[kz] < 0)
-        std::swap(kx, ky);
-    s.sx = r.dir[kx] / r.dir[kz];
-    s.sy = r.dir[ky] / r.dir[kz];
-    s.sz = 1.0f / r.dir[kz];
-    s.off[0] = kx * 16;
-    s.off[1] = ky * 16;
-    s.off[2] = kz * 16;
-    s.t_min = r.t_min;
-    s.t_max = r.t_max;
-    return true;
-}
-
-/// The library's 4-lane watertight test (X86PacketOps::packet), operation for operation.
-unsigned packet_test(const TriPacket4& p, const Setup& s, float t_max, float t[4], float u[4],
-                     float v[4]) {
-    const char* base = reinterpret_cast<const char*>(p.p);
-    auto at = [base](std::ptrdiff_t o) {
-        return _mm_load_ps(reinterpret_cast<const float*>(base + o));
-    };
-    constexpr std::ptrdiff_t kCorner = sizeof p.p[0];
-    const __m128 okx = _mm_set1_ps(s.org[s.off[0] / 16]), oky = _mm_set1_ps(s.org[s.off[1] / 16]),
-                 okz = _mm_set1_ps(s.org[s.off[2] / 16]);
-    const __m128 sx = _mm_set1_ps(s.sx), sy = _mm_set1_ps(s.sy), sz = _mm_set1_ps(s.sz);
-    __m128 a[3][3]; // corner, permuted axis
-    for (int c = 0; c < 3; ++c) {
-        a[c][0] = _mm_sub_ps(at(c * kCorner + s.off[0]), okx);
-        a[c][1] = _mm_sub_ps(at(c * kCorner + s.off[1]), oky);
-        a[c][2] = _mm_sub_ps(at(c * kCorner + s.off[2]), okz);
-    }
-    const __m128 ax = _mm_sub_ps(a[0][0], _mm_mul_ps(sx, a[0][2]));
-    const __m128 ay = _mm_sub_ps(a[0][1], _mm_mul_ps(sy, a[0][2]));
-    const __m128 bx = _mm_sub_ps(a[1][0], _mm_mul_ps(sx, a[1][2]));
-    const __m128 by = _mm_sub_ps(a[1][1], _mm_mul_ps(sy, a[1][2]));
-    const __m128 cx = _mm_sub_ps(a[2][0], _mm_mul_ps(sx, a[2][2]));
-    const __m128 cy = _mm_sub_ps(a[2][1], _mm_mul_ps(sy, a[2][2]));
-    __m128 U = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
-    __m128 V = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
-    __m128 W = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
-    const __m128 zero = _mm_setzero_ps();
-    const int zm = _mm_movemask_ps(
-        _mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(U, zero), _mm_cmpeq_ps(V, zero)), _mm_cmpeq_ps(W, zero)));
-    __m128 outside;
-    if (zm) { // an edge function exactly 0 in float: those lanes again in double
-        alignas(16) float f[9][4];
-        const __m128 regs[9] = {ax, ay, bx, by, cx, cy, U, V, W};
-        for (int i = 0; i < 9; ++i)
-            _mm_store_ps(f[i], regs[i]);
-        for (int l = 0; l < 4; ++l)
-            if (zm & (1 << l)) {
-                const double dax = f[0][l], day = f[1][l], dbx = f[2][l], dby = f[3][l],
-                             dcx = f[4][l], dcy = f[5][l];
-                f[6][l] = static_cast<float>(dcx * dby - dcy * dbx);
-                f[7][l] = static_cast<float>(dax * dcy - day * dcx);
-                f[8][l] = static_cast<float>(dbx * day - dby * dax);
-            }
-        U = _mm_load_ps(f[6]);
-        V = _mm_load_ps(f[7]);
-        W = _mm_load_ps(f[8]);
-        const __m128 neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(U, zero), _mm_cmplt_ps(V, zero)),
-                                     _mm_cmplt_ps(W, zero));
-        const __m128 pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(U, zero), _mm_cmpgt_ps(V, zero)),
-                                     _mm_cmpgt_ps(W, zero));
-        outside = _mm_and_ps(neg, pos);
-    } else {
-        outside = _mm_or_ps(_mm_xor_ps(U, V), _mm_xor_ps(U, W));
-    }
-    if (_mm_movemask_ps(outside) == 0xF)
-        return 0;
-    const __m128 det = _mm_add_ps(_mm_add_ps(U, V), W);
-    const __m128 T = _mm_add_ps(
-        _mm_add_ps(_mm_mul_ps(U, _mm_mul_ps(sz, a[0][2])), _mm_mul_ps(V, _mm_mul_ps(sz, a[1][2]))),
-        _mm_mul_ps(W, _mm_mul_ps(sz, a[2][2])));
-    const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), det);
-    const __m128 tt = _mm_mul_ps(T, inv);
-    const __m128 abs_det = _mm_andnot_ps(_mm_set1_ps(-0.0f), det);
-    __m128 ok =
-        _mm_andnot_ps(outside, _mm_and_ps(_mm_cmpgt_ps(abs_det, zero),
-                                          _mm_cmplt_ps(abs_det, _mm_set1_ps(__builtin_inff()))));
-    ok = _mm_and_ps(ok, _mm_and_ps(_mm_cmpge_ps(tt, _mm_set1_ps(s.t_min)),
-                                   _mm_cmple_ps(tt, _mm_set1_ps(t_max))));
-    const unsigned mask = static_cast<unsigned>(_mm_movemask_ps(ok));
-    if (mask) {
-        _mm_storeu_ps(t, tt);
-        _mm_storeu_ps(u, _mm_mul_ps(V, inv));
-        _mm_storeu_ps(v, _mm_mul_ps(W, inv));
-    }
-    return mask;
-}
-
-/// One ray through the tree, nearest child first; the library's rules for hits (closest, ties
-/// to the lower id; any-hit: the first). With Count, the node and packet visits.
-template <class Boxes, bool AnyHit, bool Count>
-Hit walk(const typename Boxes::Node* nodes, const TriPacket4* packets, NodeRef root, const Ray& ray,
-         Counts* counts) {
-    Hit hit;
-    Setup s;
-    if (root.empty() || !setup(ray, s))
-        return hit;
-    struct Entry {
-        std::uint32_t ref;
-        float dist;
-    };
-    Entry stack[1024];
-    int sp = 0;
-    float best_t = s.t_max;
-    std::uint32_t ref = root.bits;
-    for (;;) {
-        if (ref & kLeafBit) {
-            const NodeRef leaf{ref};
-            for (std::uint32_t k = 0; k < leaf.packet_count(); ++k) {
-                const TriPacket4& pk = packets[leaf.first_packet() + k];
-                if constexpr (Count)
-                    ++counts->packets;
-                float t[4], u[4], v[4];
-                unsigned m = packet_test(pk, s, best_t, t, u, v);
-                while (m) {
-                    const int l = __builtin_ctz(m);
-                    m &= m - 1;
-                    if (t[l] < best_t || (t[l] == best_t && pk.prim[l] < hit.prim)) {
-                        best_t = t[l];
-                        hit = {t[l], u[l], v[l], pk.prim[l]};
-                        if constexpr (AnyHit)
-                            return hit;
-                    }
-                }
-            }
-        } else {
-            const auto& node = nodes[ref];
-            if constexpr (Count)
-                ++counts->nodes;
-            float dist[Boxes::kWidth];
-            unsigned m = Boxes::test(node, s, best_t, dist);
-            const int base = sp;
-            while (m) { // far to near, so that the nearest is popped first
-                const int i = __builtin_ctz(m);
-                m &= m - 1;
-                const Entry e{node.child[i].bits, dist[i]};
-                int j = sp++;
-                while (j > base && stack[j - 1].dist < e.dist) {
-                    stack[j] = stack[j - 1];
-                    --j;
-                }
-                stack[j] = e;
-            }
-        }
-        for (;;) {
-            if (sp == 0)
-                return hit;
-            const Entry& e = stack[--sp];
-            if (AnyHit || e.dist <= best_t) {
-                ref = e.ref;
-                break;
-            }
-        }
-    }
-}
-
-} // namespace
 } // namespace tritrace::bench

@@ -3,7 +3,7 @@
 // 16-wide node is made from an 8-wide node by opening its children with the largest surface
 // area, an inner child's children replacing it, while they fit in 16 slots: the same greedy rule
 // as the library's collapse from the binary tree, in steps of up to 8 children.
-#include "node_width.h"
+#include "node_width_walk.h"
 
 #include <algorithm>
 #include <limits>
@@ -144,8 +144,8 @@ std::shared_ptr<const Wide16> make_16_wide(const Bvh& bvh8) {
     return w;
 }
 
-std::size_t node_count(const Wide16& w) {
-    return w.nodes.size();
+std::size_t node_bytes(const Wide16& w) {
+    return w.nodes.size() * sizeof(Bvh16Node);
 }
 
 Hit trace_16(const Wide16& w, const Bvh& bvh8, const Ray& ray, Query q, Counts* counts) {
