@@ -149,14 +149,7 @@ std::size_t node_bytes(const Wide16& w) {
 }
 
 Hit trace_16(const Wide16& w, const Bvh& bvh8, const Ray& ray, Query q, Counts* counts) {
-    const TriPacket4* p = bvh8.packets().data();
-    if (counts)
-        return q == Query::AnyHit
-                   ? walk<Boxes16, true, true>(w.nodes.data(), p, w.root, ray, counts)
-                   : walk<Boxes16, false, true>(w.nodes.data(), p, w.root, ray, counts);
-    return q == Query::AnyHit
-               ? walk<Boxes16, true, false>(w.nodes.data(), p, w.root, ray, nullptr)
-               : walk<Boxes16, false, false>(w.nodes.data(), p, w.root, ray, nullptr);
+    return walk_query<Boxes16>(w.nodes.data(), bvh8.packets().data(), w.root, ray, q, counts);
 }
 
 } // namespace tritrace::bench

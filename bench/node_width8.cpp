@@ -93,23 +93,12 @@ std::size_t node_bytes(const Wide4& w) {
 }
 
 Hit trace_4(const Wide4& w, const Bvh& bvh4, const Ray& ray, Query q, Counts* counts) {
-    const TriPacket4* p = bvh4.packets().data();
-    const Bvh4Node* n = w.nodes.data();
-    if (counts)
-        return q == Query::AnyHit ? walk<Boxes4, true, true>(n, p, bvh4.root(), ray, counts)
-                                  : walk<Boxes4, false, true>(n, p, bvh4.root(), ray, counts);
-    return q == Query::AnyHit ? walk<Boxes4, true, false>(n, p, bvh4.root(), ray, nullptr)
-                              : walk<Boxes4, false, false>(n, p, bvh4.root(), ray, nullptr);
+    return walk_query<Boxes4>(w.nodes.data(), bvh4.packets().data(), bvh4.root(), ray, q, counts);
 }
 
 Hit trace_8(const Bvh& bvh8, const Ray& ray, Query q, Counts* counts) {
-    const TriPacket4* p = bvh8.packets().data();
-    const Bvh8Node* n = bvh8.nodes().data();
-    if (counts)
-        return q == Query::AnyHit ? walk<Boxes8, true, true>(n, p, bvh8.root(), ray, counts)
-                                  : walk<Boxes8, false, true>(n, p, bvh8.root(), ray, counts);
-    return q == Query::AnyHit ? walk<Boxes8, true, false>(n, p, bvh8.root(), ray, nullptr)
-                              : walk<Boxes8, false, false>(n, p, bvh8.root(), ray, nullptr);
+    return walk_query<Boxes8>(bvh8.nodes().data(), bvh8.packets().data(), bvh8.root(), ray, q,
+                              counts);
 }
 
 } // namespace tritrace::bench

@@ -204,5 +204,17 @@ Hit walk(const typename Boxes::Node* nodes, const TriPacket4* packets, NodeRef r
     }
 }
 
+/// walk() for query `q`, counting the visits into `counts` when it is not null.
+template <class Boxes>
+Hit walk_query(const typename Boxes::Node* nodes, const TriPacket4* packets, NodeRef root,
+               const Ray& ray, Query q, Counts* counts) {
+    const bool any = q == Query::AnyHit;
+    if (counts)
+        return any ? walk<Boxes, true, true>(nodes, packets, root, ray, counts)
+                   : walk<Boxes, false, true>(nodes, packets, root, ray, counts);
+    return any ? walk<Boxes, true, false>(nodes, packets, root, ray, nullptr)
+               : walk<Boxes, false, false>(nodes, packets, root, ray, nullptr);
+}
+
 } // namespace
 } // namespace tritrace::bench
