@@ -12,7 +12,8 @@
 // checked bit for bit against Bvh::intersect before timing). Where the CPU has AVX-512, a third
 // tree goes through the same walk: 16-wide nodes (448 bytes) made from the 8-wide tree by opening
 // the largest children while they fit (node_width16.cpp), with one 512-bit box test. The
-// library's own walk (tuned for 8-wide nodes) is timed beside them for scale. The walk is
+// library's own walk (tuned for 8-wide nodes) is timed beside them for scale, and the 8-wide walk
+// once more with leaves that store each of their (at most 8) vertices once. The walk is
 // node_width_walk.h; node_width8.cpp (AVX2) and node_width16.cpp (AVX-512F) instantiate it, and
 // this driver, built for any x86-64, calls each through one function per ray, as the library's.
 //
@@ -41,17 +42,29 @@ namespace {
 using namespace tritrace;
 using namespace tritrace::bench;
 
-/// The three trees of one scene.
+/// The walks compared: 4-, 8- and 16-wide nodes with packet leaves, and 8-wide nodes with the
+/// indexed leaves.
+enum Walk { k4 = 4, k8 = 8, k16 = 16, k8Indexed = 81 };
+
+/// The trees of one scene.
 struct Trees {
     const Bvh& b4;
     std::shared_ptr<const Wide4> w4;
     const Bvh& b8;
+    std::shared_ptr<const WideIndexed> indexed;
     std::shared_ptr<const Wide16> w16; // null without AVX-512
 
-    Hit trace(int width, const Ray& r, Query q, Counts* c) const {
-        return width == 4   ? trace_4(*w4, b4, r, q, c)
-               : width == 8 ? trace_8(b8, r, q, c)
-                            : trace_16(*w16, b8, r, q, c);
+    Hit trace(int walk, const Ray& r, Query q, Counts* c) const {
+        switch (walk) {
+        case k4:
+            return trace_4(*w4, b4, r, q, c);
+        case k8:
+            return trace_8(b8, r, q, c);
+        case k8Indexed:
+            return trace_8_indexed(*indexed, b8, r, q, c);
+        default:
+            return trace_16(*w16, b8, r, q, c);
+        }
     }
 };
 
@@ -86,11 +99,14 @@ int run(int argc, char** argv) {
         return kSkipped;
     }
     const bool wide16 = __builtin_cpu_supports("avx512f");
-    std::vector<int> widths{4, 8};
+    std::vector<int> widths{k4, k8};
     if (wide16)
-        widths.push_back(16);
+        widths.push_back(k16);
+    widths.push_back(k8Indexed);
+    const int i16 = wide16 ? 2 : -1, iidx = static_cast<int>(widths.size()) - 1;
     fmt::print("| scene | set | nodes / ray {0} | packets / ray {0} | Mrays/s {0} | 8 / 4 |{1} "
-               "library walk |\n|---|---|---:|---:|---:|---:|{2}---:|\n",
+               "8, indexed leaves: Mrays/s | against packets | library walk |\n"
+               "|---|---|---:|---:|---:|---:|{2}---:|---:|---:|\n",
                wide16 ? "4 / 8 / 16" : "4 / 8", wide16 ? " 16 / 8 |" : "", wide16 ? "---:|" : "");
     for (const std::string& path : scenes) {
         auto mesh = load_mesh(path);
@@ -101,11 +117,14 @@ int run(int argc, char** argv) {
         BvhBuildConfig c4;
         c4.max_children = 4;
         const Bvh b4 = Bvh::build(*mesh, c4), b8 = Bvh::build(*mesh);
-        const Trees trees{b4, make_4_wide(b4), b8, wide16 ? make_16_wide(b8) : nullptr};
+        const Trees trees{b4, make_4_wide(b4), b8, make_indexed_leaves(b8),
+                          wide16 ? make_16_wide(b8) : nullptr};
         const double tris = static_cast<double>(mesh->triangle_count());
         fmt::print(stderr, "{}: node bytes per triangle: 4-wide {:.1f}, 8-wide {:.1f}{}\n", path,
                    node_bytes(*trees.w4) / tris, b8.nodes().size() * sizeof(Bvh8Node) / tris,
                    wide16 ? fmt::format(", 16-wide {:.1f}", node_bytes(*trees.w16) / tris) : "");
+        fmt::print(stderr, "{}: {} of {} leaves in the indexed form\n", path,
+                   indexed_count(*trees.indexed), leaf_count(*trees.indexed));
         const Scene scene(*mesh);
         const Camera camera(Camera::frame(mesh->bounds(), size, size));
         const std::vector<Ray> primary = make_primary_rays(camera);
@@ -124,8 +143,8 @@ int run(int argc, char** argv) {
                                           ? got.found() == want.found()
                                           : std::memcmp(&got, &want, sizeof got) == 0;
                     if (!same) {
-                        fmt::print(stderr, "node_width: {} ray {}: the {}-wide walk differs\n",
-                                   name, i, widths[w]);
+                        fmt::print(stderr, "node_width: {} ray {}: walk {} differs\n", name, i,
+                                   widths[w]);
                         return 1;
                     }
                 }
@@ -148,16 +167,18 @@ int run(int argc, char** argv) {
             std::string nodes, packets, mrays;
             std::vector<double> m;
             for (std::size_t w = 0; w < widths.size(); ++w) {
+                m.push_back(median(rate[w]));
+                if (static_cast<int>(w) == iidx)
+                    continue;
                 const char* sep = w ? " / " : "";
                 nodes += fmt::format("{}{:.1f}", sep, counts[w].nodes * per);
                 packets += fmt::format("{}{:.1f}", sep, counts[w].packets * per);
-                m.push_back(median(rate[w]));
                 mrays += fmt::format("{}{:.2f}", sep, m.back());
             }
-            fmt::print("| {} | {} | {} | {} | {} | {:.2f} |{} {:.2f} |\n", name, to_string(kind),
-                       nodes, packets, mrays, m[1] / m[0],
-                       wide16 ? fmt::format(" {:.2f} |", m[2] / m[1]) : "",
-                       median(rate[widths.size()]));
+            fmt::print("| {} | {} | {} | {} | {} | {:.2f} |{} {:.2f} | {:.2f} | {:.2f} |\n", name,
+                       to_string(kind), nodes, packets, mrays, m[1] / m[0],
+                       i16 >= 0 ? fmt::format(" {:.2f} |", m[i16] / m[1]) : "", m[iidx],
+                       m[iidx] / m[1], median(rate[widths.size()]));
             std::fflush(stdout);
         }
     }

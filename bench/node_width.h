@@ -22,6 +22,13 @@ std::size_t node_bytes(const Wide4& w);
 Hit trace_4(const Wide4& w, const Bvh& bvh4, const Ray& ray, Query q, Counts* counts);
 /// The library's 8-wide nodes through the same walk (node_width8.cpp).
 Hit trace_8(const Bvh& bvh8, const Ray& ray, Query q, Counts* counts);
+/// The 8-wide tree with its leaves of at most 8 distinct vertices stored each vertex once
+/// (node_width8.cpp): the leaf layout measured against the packets.
+struct WideIndexed;
+std::shared_ptr<const WideIndexed> make_indexed_leaves(const Bvh& bvh8);
+std::size_t indexed_count(const WideIndexed& w);
+std::size_t leaf_count(const WideIndexed& w);
+Hit trace_8_indexed(const WideIndexed& w, const Bvh& bvh8, const Ray& ray, Query q, Counts* counts);
 /// 16-wide nodes made from an 8-wide tree (node_width16.cpp; AVX-512F at run time).
 struct Wide16;
 std::shared_ptr<const Wide16> make_16_wide(const Bvh& bvh8);

@@ -149,7 +149,8 @@ std::size_t node_bytes(const Wide16& w) {
 }
 
 Hit trace_16(const Wide16& w, const Bvh& bvh8, const Ray& ray, Query q, Counts* counts) {
-    return walk_query<Boxes16>(w.nodes.data(), bvh8.packets().data(), w.root, ray, q, counts);
+    return walk_query<Boxes16>(w.nodes.data(), PacketLeaves{bvh8.packets().data()}, w.root, ray, q,
+                               counts);
 }
 
 } // namespace tritrace::bench

@@ -136,10 +136,38 @@ unsigned packet_test(const TriPacket4& p, const Setup& s, float t_max, float t[4
     return mask;
 }
 
+/// The library's leaves: runs of 4-triangle packets, each tested by packet_test. True when an
+/// any-hit walk is over.
+struct PacketLeaves {
+    const TriPacket4* packets;
+
+    template <bool AnyHit, bool Count>
+    bool test(NodeRef leaf, const Setup& s, float& best_t, Hit& hit, Counts* counts) const {
+        for (std::uint32_t k = 0; k < leaf.packet_count(); ++k) {
+            const TriPacket4& pk = packets[leaf.first_packet() + k];
+            if constexpr (Count)
+                ++counts->packets;
+            float t[4], u[4], v[4];
+            unsigned m = packet_test(pk, s, best_t, t, u, v);
+            while (m) {
+                const int l = __builtin_ctz(m);
+                m &= m - 1;
+                if (t[l] < best_t || (t[l] == best_t && pk.prim[l] < hit.prim)) {
+                    best_t = t[l];
+                    hit = {t[l], u[l], v[l], pk.prim[l]};
+                    if constexpr (AnyHit)
+                        return true;
+                }
+            }
+        }
+        return false;
+    }
+};
+
 /// One ray through the tree, nearest child first; the library's rules for hits (closest, ties
 /// to the lower id; any-hit: the first). With Count, the node and packet visits.
-template <class Boxes, bool AnyHit, bool Count>
-Hit walk(const typename Boxes::Node* nodes, const TriPacket4* packets, NodeRef root, const Ray& ray,
+template <class Boxes, bool AnyHit, bool Count, class Leaves>
+Hit walk(const typename Boxes::Node* nodes, const Leaves& leaves, NodeRef root, const Ray& ray,
          Counts* counts) {
     Hit hit;
     Setup s;
@@ -155,24 +183,8 @@ Hit walk(const typename Boxes::Node* nodes, const TriPacket4* packets, NodeRef r
     std::uint32_t ref = root.bits;
     for (;;) {
         if (ref & kLeafBit) {
-            const NodeRef leaf{ref};
-            for (std::uint32_t k = 0; k < leaf.packet_count(); ++k) {
-                const TriPacket4& pk = packets[leaf.first_packet() + k];
-                if constexpr (Count)
-                    ++counts->packets;
-                float t[4], u[4], v[4];
-                unsigned m = packet_test(pk, s, best_t, t, u, v);
-                while (m) {
-                    const int l = __builtin_ctz(m);
-                    m &= m - 1;
-                    if (t[l] < best_t || (t[l] == best_t && pk.prim[l] < hit.prim)) {
-                        best_t = t[l];
-                        hit = {t[l], u[l], v[l], pk.prim[l]};
-                        if constexpr (AnyHit)
-                            return hit;
-                    }
-                }
-            }
+            if (leaves.template test<AnyHit, Count>(NodeRef{ref}, s, best_t, hit, counts))
+                return hit;
         } else {
             const auto& node = nodes[ref];
             if constexpr (Count)
@@ -205,15 +217,15 @@ Hit walk(const typename Boxes::Node* nodes, const TriPacket4* packets, NodeRef r
 }
 
 /// walk() for query `q`, counting the visits into `counts` when it is not null.
-template <class Boxes>
-Hit walk_query(const typename Boxes::Node* nodes, const TriPacket4* packets, NodeRef root,
+template <class Boxes, class Leaves>
+Hit walk_query(const typename Boxes::Node* nodes, const Leaves& leaves, NodeRef root,
                const Ray& ray, Query q, Counts* counts) {
     const bool any = q == Query::AnyHit;
     if (counts)
-        return any ? walk<Boxes, true, true>(nodes, packets, root, ray, counts)
-                   : walk<Boxes, false, true>(nodes, packets, root, ray, counts);
-    return any ? walk<Boxes, true, false>(nodes, packets, root, ray, nullptr)
-               : walk<Boxes, false, false>(nodes, packets, root, ray, nullptr);
+        return any ? walk<Boxes, true, true>(nodes, leaves, root, ray, counts)
+                   : walk<Boxes, false, true>(nodes, leaves, root, ray, counts);
+    return any ? walk<Boxes, true, false>(nodes, leaves, root, ray, nullptr)
+               : walk<Boxes, false, false>(nodes, leaves, root, ray, nullptr);
 }
 
 } // namespace
