@@ -250,6 +250,23 @@ TEST(Bvh, NarrowNodesKeepTheirLimitAndGiveTheOracleHitsOnEveryPath) {
                 EXPECT_EQ(any[i].found(), want.found()) << "ray " << i;
             }
         }
+        // Narrow trees save, load and refit like full ones.
+        const std::string dir = TT_BINARY_DIR "/bvh_narrow_test";
+        std::filesystem::create_directories(dir);
+        const std::string file = dir + "/w" + std::to_string(width) + ".bvh";
+        ASSERT_TRUE(bvh.save(file));
+        const auto back = Bvh::load(file, mesh);
+        ASSERT_TRUE(back) << back.error().to_string();
+        TriangleMesh moved = mesh;
+        for (Vec3& v : moved.vertices)
+            v = v * 0.7f + Vec3{0.1f, 0.2f, -0.1f};
+        Bvh refitted = Bvh::build(mesh, cfg);
+        refitted.refit(moved);
+        const BruteForce<WatertightKernel, float> moved_oracle(moved);
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            expect_same_hit(back->intersect(rays[i]), oracle.intersect(rays[i]), i);
+            expect_same_hit(refitted.intersect(rays[i]), moved_oracle.intersect(rays[i]), i);
+        }
     }
 }
 
