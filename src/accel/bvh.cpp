@@ -169,9 +169,8 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
     // nodes are made by one thread.
     detail::WideBvh wide;
     std::uint64_t hash = 0;
-    const int max_children = static_cast<int>(std::min<std::size_t>(config.max_children, 8));
     tbb::parallel_invoke(
-        [&] { wide = detail::collapse_to_bvh8(std::move(bvh2), mesh, max_children); },
+        [&] { wide = detail::collapse_to_bvh8(std::move(bvh2), mesh, config.max_children); },
         [&] { hash = mesh_hash(mesh); });
     const double collapse_ms = timer.elapsed_ms();
     Bvh out;

@@ -8,6 +8,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <limits>
 #include <stdexcept>
 
@@ -32,12 +33,10 @@ namespace {
 
 class Collapser {
 public:
-    Collapser(Bvh2& b, const TriangleMesh& mesh, int max_children)
+    Collapser(Bvh2& b, const TriangleMesh& mesh, std::size_t max_children)
         : b_(b)
         , mesh_(mesh)
-        , max_children_(max_children < 2   ? 2
-                        : max_children > 8 ? 8
-                                           : max_children) {}
+        , max_children_(static_cast<int>(std::clamp<std::size_t>(max_children, 2, 8))) {}
 
     WideBvh run() {
         WideBvh out;
@@ -144,7 +143,7 @@ private:
 
 } // namespace
 
-WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh, int max_children) {
+WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh, std::size_t max_children) {
     return Collapser(bvh2, mesh, max_children).run();
 }
 

@@ -19,10 +19,10 @@ struct WideBvh {
 };
 
 /// Collapses `bvh2` into 8-wide nodes, greedily opening the
-/// child with the largest surface area until `max_children` (2..8) slots are used. Nodes are
-/// numbered in depth-first pre-order (a parent before its children), so the layout depends only on
-/// the tree. Consumes `bvh2`: its nodes are freed before the packets are allocated.
-WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh, int max_children = 8);
+/// child with the largest surface area until `max_children` (clamped to 2..8) slots are used. Nodes
+/// are numbered in depth-first pre-order (a parent before its children), so the layout depends only
+/// on the tree. Consumes `bvh2`: its nodes are freed before the packets are allocated.
+WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh, std::size_t max_children = 8);
 
 /// Fills lane `lane` of a packet with triangle `prim` of `mesh`.
 void set_packet_lane(TriPacket4& packet, int lane, std::uint32_t prim, const TriangleMesh& mesh);

@@ -78,15 +78,16 @@ public:
 
 private:
     /// Whether a line ends in a backslash (before any trailing spaces or carriage return). Not
-    /// comments: one ending in a Windows path must not swallow the next line.
+    /// comments: one ending in a Windows path must not swallow the next line. (Run on every
+    /// line: the last character decides for nearly all of them.)
     static bool continues(std::string_view s) {
-        const std::size_t first = s.find_first_not_of(" \t\r\v\f");
-        if (first == std::string_view::npos || s[first] == '#')
-            return false;
         std::size_t n = s.size();
         while (n > 0 && detail::is_space(s[n - 1]))
             --n;
-        return n > 0 && s[n - 1] == '\\';
+        if (n == 0 || s[n - 1] != '\\')
+            return false;
+        const std::size_t first = s.find_first_not_of(" \t\r\v\f");
+        return s[first] != '#';
     }
 
     std::optional<Error> parse_line(std::string_view s, std::size_t line) {
