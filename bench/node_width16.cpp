@@ -28,26 +28,7 @@ struct alignas(64) Bvh16Node {
 };
 static_assert(sizeof(Bvh16Node) == 448);
 
-struct Boxes16 {
-    using Node = Bvh16Node;
-    static constexpr int kWidth = 16;
-    static unsigned test(const Node& n, const Setup& s, float t_max, float dist[16]) {
-        __m512 t_near = _mm512_set1_ps(s.t_min), t_far = _mm512_set1_ps(t_max);
-        for (int k = 0; k < 3; ++k) {
-            const float* lo = n.bounds + 32 * k + 16 * s.sign[k];
-            const float* hi = n.bounds + 32 * k + 16 - 16 * s.sign[k];
-            const __m512 o = _mm512_set1_ps(s.org[k]);
-            t_near = _mm512_max_ps(
-                _mm512_mul_ps(_mm512_sub_ps(_mm512_load_ps(lo), o), _mm512_set1_ps(s.inv_near[k])),
-                t_near);
-            t_far = _mm512_min_ps(
-                _mm512_mul_ps(_mm512_sub_ps(_mm512_load_ps(hi), o), _mm512_set1_ps(s.inv_far[k])),
-                t_far);
-        }
-        _mm512_storeu_ps(dist, t_near);
-        return _mm512_cmp_ps_mask(t_near, t_far, _CMP_LE_OQ);
-    }
-};
+using Boxes16 = Boxes<Bvh16Node, 16>;
 
 float half_area(const Bvh8Node& n, int i) {
     const float dx = n.hi(0, i) - n.lo(0, i), dy = n.hi(1, i) - n.lo(1, i),

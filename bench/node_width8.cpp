@@ -10,7 +10,8 @@ namespace tritrace::bench {
 
 namespace {
 
-/// Four children: bounds[8 * axis + i] child i's lower bound, bounds[8 * axis + 4 + i] its upper.
+/// Four children, laid out as Boxes expects: bounds[8 * axis + i] child i's lower bound,
+/// bounds[8 * axis + 4 + i] its upper.
 struct alignas(16) Bvh4Node {
     float bounds[24];
     NodeRef child[4];
@@ -36,46 +37,8 @@ std::vector<Bvh4Node> to_4_wide(const Bvh& bvh) {
     return out;
 }
 
-/// The box tests: bit i set when child i's box overlaps [t_min, t_max], dist[i] its entry.
-struct Boxes4 {
-    using Node = Bvh4Node;
-    static constexpr int kWidth = 4;
-    static unsigned test(const Node& n, const Setup& s, float t_max, float dist[4]) {
-        __m128 t_near = _mm_set1_ps(s.t_min), t_far = _mm_set1_ps(t_max);
-        for (int k = 0; k < 3; ++k) {
-            const float* lo = n.bounds + 8 * k + 4 * s.sign[k]; // the near planes
-            const float* hi = n.bounds + 8 * k + 4 - 4 * s.sign[k];
-            const __m128 o = _mm_set1_ps(s.org[k]);
-            t_near = _mm_max_ps(
-                _mm_mul_ps(_mm_sub_ps(_mm_load_ps(lo), o), _mm_set1_ps(s.inv_near[k])), t_near);
-            t_far = _mm_min_ps(
-                _mm_mul_ps(_mm_sub_ps(_mm_load_ps(hi), o), _mm_set1_ps(s.inv_far[k])), t_far);
-        }
-        _mm_storeu_ps(dist, t_near);
-        return static_cast<unsigned>(_mm_movemask_ps(_mm_cmple_ps(t_near, t_far)));
-    }
-};
-
-struct Boxes8 {
-    using Node = Bvh8Node;
-    static constexpr int kWidth = 8;
-    static unsigned test(const Node& n, const Setup& s, float t_max, float dist[8]) {
-        __m256 t_near = _mm256_set1_ps(s.t_min), t_far = _mm256_set1_ps(t_max);
-        for (int k = 0; k < 3; ++k) {
-            const float* lo = n.bounds + 16 * k + 8 * s.sign[k];
-            const float* hi = n.bounds + 16 * k + 8 - 8 * s.sign[k];
-            const __m256 o = _mm256_set1_ps(s.org[k]);
-            t_near = _mm256_max_ps(
-                _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(lo), o), _mm256_set1_ps(s.inv_near[k])),
-                t_near);
-            t_far = _mm256_min_ps(
-                _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(hi), o), _mm256_set1_ps(s.inv_far[k])),
-                t_far);
-        }
-        _mm256_storeu_ps(dist, t_near);
-        return static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ)));
-    }
-};
+using Boxes4 = Boxes<Bvh4Node, 4>;
+using Boxes8 = Boxes<Bvh8Node, 8>;
 
 /// A leaf whose triangles share at most 8 distinct vertices, each stored once (axis by axis),
 /// with each triangle's corners as indices into them: the watertight test shears each vertex

@@ -136,6 +136,62 @@ unsigned packet_test(const TriPacket4& p, const Setup& s, float t_max, float t[4
     return mask;
 }
 
+/// W floats as a GCC vector (a dependent vector_size is not honoured in a template's typedef).
+template <int W>
+struct FloatVec;
+template <>
+struct FloatVec<4> {
+    typedef float type __attribute__((vector_size(16)));
+};
+template <>
+struct FloatVec<8> {
+    typedef float type __attribute__((vector_size(32)));
+};
+template <>
+struct FloatVec<16> {
+    typedef float type __attribute__((vector_size(64)));
+};
+
+/// The box test of a node of W children laid out as the library's (bounds[2 * W * axis + i]
+/// child i's lower bound, bounds[2 * W * axis + W + i] its upper), with the library's operations
+/// in W lanes: in SSE, AVX or AVX-512 registers by the width and the file's instruction set.
+/// Bit i set when child i's box overlaps [t_min, t_max], dist[i] its entry.
+template <class NodeT, int W>
+struct Boxes {
+    using Node = NodeT;
+    static constexpr int kWidth = W;
+    using V = typename FloatVec<W>::type;
+
+    static V load(const float* p) {
+        V v;
+        __builtin_memcpy(&v, p, sizeof v);
+        return v;
+    }
+
+    static unsigned test(const Node& n, const Setup& s, float t_max, float dist[W]) {
+        V t_near = V{} + s.t_min, t_far = V{} + t_max;
+        for (int k = 0; k < 3; ++k) {
+            const float* lo = n.bounds + 2 * W * k + W * s.sign[k]; // the near planes
+            const float* hi = n.bounds + 2 * W * k + W - W * s.sign[k];
+            const V a = (load(lo) - s.org[k]) * s.inv_near[k];
+            const V b = (load(hi) - s.org[k]) * s.inv_far[k];
+            t_near = a > t_near ? a : t_near; // maxps / minps, NaN giving the second operand
+            t_far = b < t_far ? b : t_far;
+        }
+        __builtin_memcpy(dist, &t_near, sizeof t_near);
+        if constexpr (W == 4)
+            return static_cast<unsigned>(_mm_movemask_ps(_mm_cmple_ps(
+                __builtin_bit_cast(__m128, t_near), __builtin_bit_cast(__m128, t_far))));
+        else if constexpr (W == 8)
+            return static_cast<unsigned>(
+                _mm256_movemask_ps(_mm256_cmp_ps(__builtin_bit_cast(__m256, t_near),
+                                                 __builtin_bit_cast(__m256, t_far), _CMP_LE_OQ)));
+        else
+            return _mm512_cmp_ps_mask(__builtin_bit_cast(__m512, t_near),
+                                      __builtin_bit_cast(__m512, t_far), _CMP_LE_OQ);
+    }
+};
+
 /// The library's leaves: runs of 4-triangle packets, each tested by packet_test. True when an
 /// any-hit walk is over.
 struct PacketLeaves {
