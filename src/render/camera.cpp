@@ -20,12 +20,18 @@ Camera::Camera(const CameraDesc& d)
     if (!(d.fov_y_degrees > 0.0f && d.fov_y_degrees < 180.0f))
         throw std::invalid_argument("camera: fov must be in (0, 180) degrees");
     const Vec3 view = d.target - d.eye;
-    if (dot(view, view) == 0.0f)
+    if (!is_finite(view))
+        throw std::invalid_argument("camera: eye and target are too far apart for float");
+    if (view == Vec3{})
         throw std::invalid_argument("camera: eye and target are the same point");
+    if (d.up == Vec3{})
+        throw std::invalid_argument("camera: up is zero");
     forward_ = normalize(view);
     const Vec3 side = cross(forward_, d.up);
-    if (!(dot(side, side) > 1e-12f * dot(d.up, d.up)))
-        throw std::invalid_argument("camera: up is zero or parallel to the view direction");
+    // Against the unit up vector, so that the test does not depend on up's length.
+    const Vec3 unit_side = cross(forward_, normalize(d.up));
+    if (!(dot(unit_side, unit_side) > 1e-12f))
+        throw std::invalid_argument("camera: up is parallel to the view direction");
     right_ = normalize(side);
     up_ = cross(right_, forward_);
     half_h_ = std::tan(0.5f * d.fov_y_degrees * kPi / 180.0f);

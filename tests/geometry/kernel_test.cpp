@@ -275,5 +275,34 @@ TYPED_TEST(KernelTest, WatertightnessOnClosedMesh) {
     }
 }
 
+TEST(Vec3, LengthAndNormalizeHoldBeyondTheRangeOfTheSquares) {
+    // Where a.a is a normal float, exactly sqrt(a.a): nothing that relied on those bits moves.
+    std::mt19937_64 rng(7);
+    for (int i = 0; i < 1000; ++i) {
+        const Vec3 a{test::uniform(rng, -10, 10), test::uniform(rng, -10, 10),
+                     test::uniform(rng, -10, 10)};
+        const float l = length(a);
+        EXPECT_EQ(l, std::sqrt(dot(a, a)));
+        const Vec3 n = normalize(a);
+        EXPECT_EQ(n, a / std::sqrt(dot(a, a)));
+    }
+    // Squares that overflow or underflow: still the length, still unit vectors.
+    for (const float s : {1e20f, 1e30f, 8e37f, 1e-20f, 1e-30f, 1e-44f}) {
+        const Vec3 a{3 * s, 0, -4 * s};
+        if (std::isfinite(5 * s)) { // else the length itself is beyond the float range
+            EXPECT_NEAR(length(a) / (5 * s), 1.0f, 1e-6f) << s;
+        }
+        const Vec3 n = normalize(a);
+        EXPECT_NEAR(n.x, 0.6f, 1e-6f) << s;
+        EXPECT_EQ(n.y, 0.0f) << s;
+        EXPECT_NEAR(n.z, -0.8f, 1e-6f) << s;
+    }
+    EXPECT_NEAR(length(Vec3{1e-30f, 1e-30f, 1e-30f}) / 1.7320508e-30f, 1.0f, 1e-6f);
+    // Zero and non-finite inputs keep what they gave before.
+    EXPECT_EQ(length(Vec3{}), 0.0f);
+    EXPECT_EQ(length(Vec3{kInf, 0, 0}), kInf);
+    EXPECT_TRUE(std::isnan(length(Vec3{kNaN, 0, 0})));
+}
+
 } // namespace
 } // namespace tritrace

@@ -495,5 +495,55 @@ TEST(Lights, EnvironmentMapIsImportanceSampledAndLookedUpConsistently) {
     EXPECT_NEAR(is / exact, 1.0, 0.02);
 }
 
+TEST(Camera, ExtremeButFiniteSetUpsWorkAndUnusableOnesNameTheirFault) {
+    auto centre_dir = [](const CameraDesc& d) {
+        const Ray r = Camera(d).generate_ray(d.width / 2, d.height / 2, 0, 0);
+        EXPECT_TRUE(is_finite(r.dir));
+        return normalize(r.dir);
+    };
+    CameraDesc d;
+    d.width = d.height = 8;
+    // An eye so far away that the view vector's square overflows, and one so close that it
+    // underflows; an up vector of either extreme.
+    for (const float z : {1e31f, 3e38f, 1e-30f, 1e-44f}) {
+        d.eye = {0, 0, z};
+        const Vec3 c = centre_dir(d);
+        EXPECT_NEAR(c.z, -1.0f, 1e-6f) << z;
+    }
+    d.eye = {0, 0, 1};
+    for (const float u : {1e-30f, 1e30f}) {
+        d.up = {0, u, 0};
+        EXPECT_NEAR(centre_dir(d).z, -1.0f, 1e-6f) << u;
+    }
+    // Framing a scene whose extent squares past the float range still looks at its centre.
+    Aabb huge;
+    huge.extend({-1e30f, -1e30f, -1e30f});
+    huge.extend({1e30f, 1e30f, 1e30f});
+    const CameraDesc f = Camera::frame(huge, 8, 8);
+    EXPECT_TRUE(is_finite(f.eye));
+    const Vec3 to_centre = normalize(f.target - f.eye);
+    EXPECT_GT(dot(centre_dir(f), to_centre), 0.999f);
+    // What cannot work says what is wrong.
+    auto error = [](const CameraDesc& bad) {
+        try {
+            const Camera c(bad);
+        } catch (const std::invalid_argument& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    CameraDesc bad = d;
+    bad.up = {0, 0, 0};
+    EXPECT_EQ(error(bad), "camera: up is zero");
+    bad.up = {0, 0, 5};
+    EXPECT_EQ(error(bad), "camera: up is parallel to the view direction");
+    bad = d;
+    bad.target = bad.eye;
+    EXPECT_EQ(error(bad), "camera: eye and target are the same point");
+    bad.eye = {-3e38f, 0, 0};
+    bad.target = {3e38f, 0, 0};
+    EXPECT_EQ(error(bad), "camera: eye and target are too far apart for float");
+}
+
 } // namespace
 } // namespace tritrace

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 
 namespace tritrace {
 
@@ -60,14 +61,31 @@ template <typename T>
 constexpr Vec3T<T> cross(const Vec3T<T>& a, const Vec3T<T>& b) {
     return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
+/// |a|, also where a.a over- or underflows (components beyond ~1e19 or below ~1e-19 in float):
+/// there a is first divided by its largest magnitude. Elsewhere exactly sqrt(a.a).
 template <typename T>
 T length(const Vec3T<T>& a) {
-    return std::sqrt(dot(a, a));
+    const T l2 = dot(a, a);
+    if (l2 >= std::numeric_limits<T>::min() && l2 <= std::numeric_limits<T>::max()) [[likely]]
+        return std::sqrt(l2);
+    const T m = std::max({std::fabs(a.x), std::fabs(a.y), std::fabs(a.z)});
+    if (!(m > 0) || !(m <= std::numeric_limits<T>::max()))
+        return std::sqrt(l2); // zero, infinite or NaN: as before
+    const Vec3T<T> b = a / m;
+    return m * std::sqrt(dot(b, b));
 }
-/// a / |a|; the caller guarantees a is not zero.
+/// a / |a|; the caller guarantees a is not zero. For any finite non-zero a the result has unit
+/// length (see length(); elsewhere it is exactly a / sqrt(a.a)).
 template <typename T>
 Vec3T<T> normalize(const Vec3T<T>& a) {
-    return a / length(a);
+    const T l2 = dot(a, a);
+    if (l2 >= std::numeric_limits<T>::min() && l2 <= std::numeric_limits<T>::max()) [[likely]]
+        return a / std::sqrt(l2);
+    const T m = std::max({std::fabs(a.x), std::fabs(a.y), std::fabs(a.z)});
+    if (!(m > 0) || !(m <= std::numeric_limits<T>::max()))
+        return a / std::sqrt(l2);
+    const Vec3T<T> b = a / m;
+    return b / std::sqrt(dot(b, b));
 }
 template <typename T>
 constexpr Vec3T<T> min(const Vec3T<T>& a, const Vec3T<T>& b) {
