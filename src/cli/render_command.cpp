@@ -128,6 +128,12 @@ Image displayable_aov(const std::string& name, const Image& img) {
 
 int prepare_render(const RenderArgs& args, PreparedRender& job, bool verbose) {
     const RenderArgs& a = args;
+    // Before loading and rendering, which may take hours: an output that cannot be written.
+    // (Under MPI only rank 0 writes, so only its directory must exist: `verbose` is rank 0.)
+    if (auto ok = check_image_path(a.output, verbose); !ok) {
+        fmt::print(stderr, "tritrace: error: -o {}: {}\n", a.output, ok.error().message);
+        return kExitUsage;
+    }
     Timer load_timer;
     std::string settings;
     auto desc = load_scene_desc(a.scene, LoadLimits{a.accel.max_input_bytes()}, &settings);

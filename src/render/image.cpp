@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <string_view>
 
 #define STB_IMAGE_WRITE_IMPLEMENTATION
@@ -50,6 +51,13 @@ void append(std::vector<std::uint8_t>& buf, std::string_view s) {
 
 } // namespace
 
+namespace {
+Error unknown_format(const std::string& path, const std::string& ext) {
+    return Error{path, 0, 0,
+                 "unknown image format '" + ext + "' (expected .png, .ppm, .pfm or .exr)"};
+}
+} // namespace
+
 Expected<void> write_image(const std::string& path, const Image& img) {
     if (img.width <= 0 || img.height <= 0 ||
         img.pixels.size() != std::size_t(img.width) * img.height)
@@ -87,10 +95,24 @@ Expected<void> write_image(const std::string& path, const Image& img) {
             return exr.error();
         buf.assign(exr->begin(), exr->end());
     } else {
-        return Error{path, 0, 0,
-                     "unknown image format '" + ext + "' (expected .png, .ppm, .pfm or .exr)"};
+        return unknown_format(path, ext);
     }
     return write_file_atomically(path, buf);
+}
+
+Expected<void> check_image_path(const std::string& path, bool directory) {
+    const std::string ext = lower_extension(path);
+    if (ext != ".png" && ext != ".ppm" && ext != ".pfm" && ext != ".exr")
+        return unknown_format(path, ext);
+    if (!directory)
+        return {};
+    std::filesystem::path dir = std::filesystem::path(path).parent_path();
+    if (dir.empty())
+        dir = ".";
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec))
+        return Error{path, 0, 0, "cannot write here: '" + dir.string() + "' is not a directory"};
+    return {};
 }
 
 Expected<Image> read_image(const std::string& path) {

@@ -89,6 +89,14 @@ TEST(Cli, HelpAndUsageErrors) {
                             "/x.png --eye 0,0,0 --target 0,0,0");
     EXPECT_EQ(same.code, 2);
     EXPECT_NE(same.err.find("eye and target"), std::string::npos) << same.err;
+    // An output that cannot be written is refused before the scene is read (x.obj does not
+    // exist), not after a render that may have taken hours.
+    const CliRun jpg = run("render x.obj -o y.jpg");
+    EXPECT_EQ(jpg.code, 2);
+    EXPECT_NE(jpg.err.find("-o y.jpg: unknown image format '.jpg'"), std::string::npos) << jpg.err;
+    const CliRun nodir = run("render x.obj -o " + kOut + "/no/such/dir/y.png");
+    EXPECT_EQ(nodir.code, 2);
+    EXPECT_NE(nodir.err.find("is not a directory"), std::string::npos) << nodir.err;
 }
 
 TEST(Cli, InputErrorsNameTheFileAndLine) {

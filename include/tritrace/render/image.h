@@ -31,6 +31,11 @@ struct Image {
 /// written atomically.
 Expected<void> write_image(const std::string& path, const Image& image);
 
+/// What write_image would refuse about `path` before any pixel exists: an extension it cannot
+/// write, or (with `directory`) a directory that is missing or not a directory. For checking an
+/// output path before a long render; writing can still fail later (permissions, a full disk).
+Expected<void> check_image_path(const std::string& path, bool directory = true);
+
 /// Reads a .pfm or .ppm written by write_image (used by tests to compare with goldens); PPM
 /// pixels are converted back from sRGB.
 Expected<Image> read_image(const std::string& path);
