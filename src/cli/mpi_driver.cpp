@@ -7,6 +7,7 @@
 #include "render_job.h"
 #include "scene_setup.h"
 
+#include <tritrace/core/file.h>
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
 #include <tritrace/io/ray_file.h>
@@ -347,16 +348,25 @@ int run_trace(const Session& s, const TraceArgs& a, double timeout_s) {
     int code = 0;
     {
         Watchdog dog(timeout_s, "loading the scene and rays", s.rank());
-        auto r = read_rays(a.rays, a.accel.max_input_bytes());
-        if (!r) {
-            code = report(r.error());
-        } else {
-            rays = std::move(*r);
-            auto l = load_scene(a.scene, a.accel);
-            if (!l)
-                code = report(l.error());
-            else
-                loaded.emplace(std::move(*l));
+        // Rank 0 writes the hits: it refuses an output it could not create before any work.
+        if (s.rank() == 0) {
+            if (auto ok = check_output_directory(a.output); !ok) {
+                fmt::print(stderr, "tritrace: error: -o {}: {}\n", a.output, ok.error().message);
+                code = kExitUsage;
+            }
+        }
+        if (code == 0) {
+            auto r = read_rays(a.rays, a.accel.max_input_bytes());
+            if (!r) {
+                code = report(r.error());
+            } else {
+                rays = std::move(*r);
+                auto l = load_scene(a.scene, a.accel);
+                if (!l)
+                    code = report(l.error());
+                else
+                    loaded.emplace(std::move(*l));
+            }
         }
     }
     if (code != 0 && s.rank() != 0)

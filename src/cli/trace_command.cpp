@@ -3,6 +3,7 @@
 #include "commands.h"
 #include "scene_setup.h"
 
+#include <tritrace/core/file.h>
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
 #include <tritrace/io/ray_file.h>
@@ -44,6 +45,11 @@ void print_trace_summary(const TraceArgs& a, const LoadedScene& loaded, std::spa
 }
 
 int run_trace(const TraceArgs& a) {
+    // Before the load, the build and the queries: a .hits file that could not be created.
+    if (auto ok = check_output_directory(a.output); !ok) {
+        fmt::print(stderr, "tritrace: error: -o {}: {}\n", a.output, ok.error().message);
+        return kExitUsage;
+    }
     auto rays = read_rays(a.rays, a.accel.max_input_bytes());
     if (!rays)
         return report(rays.error());

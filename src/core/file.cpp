@@ -121,4 +121,14 @@ std::string lower_extension(const std::string& path) {
     return ext;
 }
 
+Expected<void> check_output_directory(const std::string& path) {
+    std::filesystem::path dir = std::filesystem::path(path).parent_path();
+    if (dir.empty())
+        dir = ".";
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec))
+        return Error{path, 0, 0, "cannot write here: '" + dir.string() + "' is not a directory"};
+    return {};
+}
+
 } // namespace tritrace

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <filesystem>
 #include <string_view>
 
 #define STB_IMAGE_WRITE_IMPLEMENTATION
@@ -106,13 +105,7 @@ Expected<void> check_image_path(const std::string& path, bool directory) {
         return unknown_format(path, ext);
     if (!directory)
         return {};
-    std::filesystem::path dir = std::filesystem::path(path).parent_path();
-    if (dir.empty())
-        dir = ".";
-    std::error_code ec;
-    if (!std::filesystem::is_directory(dir, ec))
-        return Error{path, 0, 0, "cannot write here: '" + dir.string() + "' is not a directory"};
-    return {};
+    return check_output_directory(path);
 }
 
 Expected<Image> read_image(const std::string& path) {

@@ -97,6 +97,9 @@ TEST(Cli, HelpAndUsageErrors) {
     const CliRun nodir = run("render x.obj -o " + kOut + "/no/such/dir/y.png");
     EXPECT_EQ(nodir.code, 2);
     EXPECT_NE(nodir.err.find("is not a directory"), std::string::npos) << nodir.err;
+    const CliRun hits = run("trace a.obj b.rays -o " + kOut + "/no/such/dir/c.hits");
+    EXPECT_EQ(hits.code, 2);
+    EXPECT_NE(hits.err.find("is not a directory"), std::string::npos) << hits.err;
 }
 
 TEST(Cli, InputErrorsNameTheFileAndLine) {

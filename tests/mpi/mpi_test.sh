@@ -35,6 +35,16 @@ fi
 grep -q "could not set up the job" "$work/fail.err"
 [[ ! -e "$work/never.png" ]]
 
+# an output rank 0 could not create: refused before any work, for render and for trace
+if run2 trace "$src/examples/bunny.obj" "$work/r.rays" -o "$work/no/dir/x.hits" 2>"$work/dir.err"; then
+  echo "mpi_test: a trace into a missing directory succeeded" >&2; exit 1
+fi
+grep -q "is not a directory" "$work/dir.err"
+if run2 render "$src/examples/cornell/cornell.json" -o "$work/x.jpg" -q 2>"$work/ext.err"; then
+  echo "mpi_test: a render to an unknown image format succeeded" >&2; exit 1
+fi
+grep -q "unknown image format" "$work/ext.err"
+
 # --time is refused under MPI (the image would depend on timing)
 if run2 render "$src/examples/cornell/cornell.json" -o "$work/t.png" --time 1 -q 2>"$work/time.err"; then
   echo "mpi_test: --time was accepted under MPI" >&2; exit 1
