@@ -149,6 +149,19 @@ public:
         return {number(j[0], where + "[0]"), number(j[1], where + "[1]"),
                 number(j[2], where + "[2]")};
     }
+    /// Colours, intensities and strengths: light cannot be negative.
+    float amount(const json& j, const std::string& where) const {
+        const float v = number(j, where);
+        if (v < 0)
+            fail(where, "must not be negative");
+        return v;
+    }
+    Vec3 colour(const json& j, const std::string& where) const {
+        const Vec3 v = vec3(j, where);
+        if (v.x < 0 || v.y < 0 || v.z < 0)
+            fail(where, "must not be negative");
+        return v;
+    }
     std::string string(const json& j, const std::string& where) const {
         if (!j.is_string())
             fail(where, "expected a string, found " + std::string(j.type_name()));
@@ -185,7 +198,7 @@ MaterialDesc json_material(const Reader& r, const json& j, const std::string& wh
         return int(scene.textures.size() - 1);
     };
     if (j.contains("base_color"))
-        m.base_color = r.vec3(j["base_color"], where + ".base_color");
+        m.base_color = r.colour(j["base_color"], where + ".base_color");
     if (j.contains("base_color_texture"))
         m.base_color_texture = tex("base_color_texture", true);
     if (j.contains("normal_texture"))
@@ -202,21 +215,21 @@ MaterialDesc json_material(const Reader& r, const json& j, const std::string& wh
     unit("transmission", m.transmission);
     unit("opacity", m.opacity);
     if (j.contains("specular"))
-        m.specular = r.vec3(j["specular"], where + ".specular");
+        m.specular = r.colour(j["specular"], where + ".specular");
     if (j.contains("ior")) {
         m.ior = r.number(j["ior"], where + ".ior");
         if (m.ior < 1 || m.ior > 4)
             r.fail(where + ".ior", "must be in [1, 4]");
     }
     if (j.contains("emission"))
-        m.emission = r.vec3(j["emission"], where + ".emission");
+        m.emission = r.colour(j["emission"], where + ".emission");
     if (j.contains("two_sided_emission")) {
         if (!j["two_sided_emission"].is_boolean())
             r.fail(where + ".two_sided_emission", "expected true or false");
         m.emit_back = j["two_sided_emission"].get<bool>();
     }
     if (j.contains("emission_strength"))
-        m.emission = m.emission * r.number(j["emission_strength"], where + ".emission_strength");
+        m.emission = m.emission * r.amount(j["emission_strength"], where + ".emission_strength");
     return m;
 }
 
@@ -343,14 +356,14 @@ Expected<SceneDesc> parse_json_scene(std::string_view text, const std::string& p
             r.only(e, "environment", {"color", "map", "strength", "rotation"});
             EnvironmentDesc env;
             if (e.contains("color"))
-                env.color = r.vec3(e["color"], "environment.color");
+                env.color = r.colour(e["color"], "environment.color");
             if (e.contains("map")) {
                 env.map = (dir / r.string(e["map"], "environment.map")).string();
                 if (!e.contains("color"))
                     env.color = {1, 1, 1};
             }
             if (e.contains("strength"))
-                env.strength = r.number(e["strength"], "environment.strength");
+                env.strength = r.amount(e["strength"], "environment.strength");
             if (e.contains("rotation"))
                 env.rotation_degrees = r.number(e["rotation"], "environment.rotation");
             scene.environment = env;
@@ -383,9 +396,9 @@ Expected<SceneDesc> parse_json_scene(std::string_view text, const std::string& p
                 if (d.type != LightDesc::Type::Point && !(length(d.direction) > 0))
                     r.fail(where + ".direction", "must not be zero");
                 if (l.contains("color"))
-                    d.color = r.vec3(l["color"], where + ".color");
+                    d.color = r.colour(l["color"], where + ".color");
                 if (l.contains("intensity"))
-                    d.intensity = r.number(l["intensity"], where + ".intensity");
+                    d.intensity = r.amount(l["intensity"], where + ".intensity");
                 if (l.contains("inner_cone"))
                     d.inner_cone_degrees = r.number(l["inner_cone"], where + ".inner_cone");
                 if (l.contains("outer_cone"))

@@ -18,6 +18,43 @@ Vec3 rgb(const Rgba& c) {
     return {c[0], c[1], c[2]};
 }
 
+/// Brings a material from any file into the ranges the shading code assumes (JSON scenes refuse
+/// values outside them; MTL and glTF files from elsewhere may hold anything): colours and
+/// emission at least 0, factors in [0, 1], the IOR in [1, 4], NaN as the lower bound. Returns the
+/// names of the fields it changed.
+std::string clamp_material(MaterialDesc& m) {
+    std::string changed;
+    auto note = [&](const char* field) {
+        changed += changed.empty() ? field : std::string(", ") + field;
+    };
+    auto colour = [&](Vec3& c, const char* field) {
+        bool any = false;
+        for (float* x : {&c.x, &c.y, &c.z})
+            if (!(*x >= 0)) {
+                *x = 0;
+                any = true;
+            }
+        if (any)
+            note(field);
+    };
+    auto range = [&](float& v, float lo, float hi, const char* field) {
+        if (!(v >= lo && v <= hi)) {
+            v = v > hi ? hi : lo;
+            note(field);
+        }
+    };
+    colour(m.base_color, "base colour");
+    if (m.specular)
+        colour(*m.specular, "specular");
+    colour(m.emission, "emission");
+    range(m.metallic, 0, 1, "metallic");
+    range(m.roughness, 0, 1, "roughness");
+    range(m.transmission, 0, 1, "transmission");
+    range(m.opacity, 0, 1, "opacity");
+    range(m.ior, 1, 4, "ior");
+    return changed;
+}
+
 } // namespace
 
 RenderScene::RenderScene() = default;
@@ -44,6 +81,10 @@ Expected<RenderScene> RenderScene::build(const SceneDesc& desc, const SceneOptio
         rs.textures_.push_back(std::move(*t));
     }
     rs.materials_ = desc.materials;
+    for (MaterialDesc& m : rs.materials_)
+        if (const std::string fields = clamp_material(m); !fields.empty())
+            rs.warnings_.push_back("material '" + m.name + "': " + fields +
+                                   " outside the valid range; clamped");
     for (MaterialDesc& m : rs.materials_)
         for (int* t : {&m.base_color_texture, &m.metallic_roughness_texture, &m.emission_texture,
                        &m.normal_texture})
@@ -92,6 +133,18 @@ void RenderScene::build_lights(const SceneDesc& desc) {
         power.push_back(luminance(e) * area * kPi * (m.emit_back ? 2.0f : 1.0f));
     }
     std::vector<LightDesc> lights = desc.lights;
+    for (std::size_t i = 0; i < lights.size(); ++i) { // (JSON scenes refuse these already)
+        LightDesc& l = lights[i];
+        const bool negative =
+            !(l.intensity >= 0) || !(l.color.x >= 0) || !(l.color.y >= 0) || !(l.color.z >= 0);
+        if (negative) {
+            l.intensity = l.intensity >= 0 ? l.intensity : 0;
+            l.color = {std::max(0.0f, l.color.x), std::max(0.0f, l.color.y),
+                       std::max(0.0f, l.color.z)};
+            warnings_.push_back("light " + std::to_string(i) +
+                                ": negative or NaN colour or intensity; clamped to 0");
+        }
+    }
     std::optional<EnvironmentDesc> env = desc.environment;
     if (tri_lights_.empty() && lights.empty() &&
         (!env || (env->map.empty() && !(max_component(env->color) > 0)))) {

@@ -79,6 +79,30 @@ TEST(ObjScene, MaterialsAndAttributesPerCorner) {
     EXPECT_TRUE(warned);
 }
 
+TEST(ObjScene, ForeignMaterialsAndLightsOutsideTheirRangesAreClampedWithAWarning) {
+    // An MTL from elsewhere may hold negative colours and out-of-range factors; JSON scenes
+    // refuse such values (JsonScene.ErrorsNameTheFieldOrLine), files from other tools are
+    // brought into range for rendering, with a warning naming the material.
+    write("odd.mtl", "newmtl odd\nKd 0.5 -0.2 0.5\nKe -1 0 0\nNi 0.5\n");
+    auto d = load_scene_desc(write("odd.obj", "mtllib odd.mtl\nusemtl odd\n"
+                                              "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+    ASSERT_TRUE(d) << d.error().to_string();
+    LightDesc negative;
+    negative.intensity = -3;
+    d->lights.push_back(negative);
+    auto rs = RenderScene::build(*d);
+    ASSERT_TRUE(rs);
+    const MaterialDesc& m = rs->material(0);
+    EXPECT_EQ(m.base_color, (Vec3{0.5f, 0, 0.5f}));
+    EXPECT_EQ(m.emission, (Vec3{0, 0, 0}));
+    EXPECT_GE(m.ior, 1.0f);
+    std::string all;
+    for (const auto& w : rs->warnings())
+        all += w + "\n";
+    EXPECT_NE(all.find("material 'odd': base colour, emission"), std::string::npos) << all;
+    EXPECT_NE(all.find("light 0: negative"), std::string::npos) << all;
+}
+
 TEST(ObjScene, MalformedMtlAndAttributeIndicesNameFileAndLine) {
     write("bad.mtl", "newmtl a\nKd 0.5 x 0.5\n");
     auto d = load_scene_desc(
@@ -275,6 +299,18 @@ TEST(JsonScene, ErrorsNameTheFieldOrLine) {
         {"{\"objects\": [{\"file\": \"scene_error.json\"}]}", "cannot include other scene files"},
         {"{\"objects\": [{\"file\": \"" + obj + "\", \"rotate\": [0, 0, 0, 90]}]}",
          "zero rotation axis"},
+        // Light is never negative.
+        {"{\"objects\": [{\"file\": \"" + obj + "\"}], \"lights\": [{\"intensity\": -5}]}",
+         "lights[0].intensity: must not be negative"},
+        {"{\"objects\": [{\"file\": \"" + obj + "\"}], \"lights\": [{\"color\": [1, -1, 1]}]}",
+         "lights[0].color: must not be negative"},
+        {"{\"objects\": [{\"file\": \"" + obj +
+             "\"}], \"materials\": {\"m\": {\"base_color\": [0.5, 0.5, -0.1]}}}",
+         "materials.m.base_color: must not be negative"},
+        {"{\"objects\": [{\"file\": \"" + obj + "\"}], \"materials\": {\"m\": {\"emission\": -1}}}",
+         "materials.m.emission: must not be negative"},
+        {"{\"objects\": [{\"file\": \"" + obj + "\"}], \"environment\": {\"strength\": -2}}",
+         "environment.strength: must not be negative"},
     };
     for (const Case& c : cases) {
         auto d = load_scene_desc(write("scene_error.json", c.text));
