@@ -3,7 +3,8 @@
 #   1. g++ Release (warnings are errors): every test, the Python module's pytest suite included,
 #      on the fastest SIMD path this CPU has;
 #   2. the same binaries forced onto the portable scalar path (TT_SIMD=scalar), as on a CPU
-#      without AVX;
+#      without AVX, and capped at AVX2 (TT_SIMD=avx2), as on one without AVX-512 (a path this
+#      CPU lacks falls back to the fastest it has);
 #   3. clang++ Debug with assertions, AddressSanitizer and UndefinedBehaviorSanitizer;
 #   4. the concurrency test under ThreadSanitizer;
 #   5. every libFuzzer target for a short, bounded time (tools/fuzz.sh; longer runs by hand).
@@ -23,6 +24,7 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTT_WERROR=ON
 cmake --build build
 ctest --test-dir build --output-on-failure -j"$jobs"
 TT_SIMD=scalar ctest --test-dir build --output-on-failure -j"$jobs"
+TT_SIMD=avx2 ctest --test-dir build --output-on-failure -j"$jobs"
 
 CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DTT_WERROR=ON \
   -DTT_SANITIZE=address,undefined -DTT_BUILD_BENCH=OFF -DTT_PYTHON=OFF -DTT_MPI=OFF
@@ -40,5 +42,5 @@ tools/fuzz.sh "${TT_FUZZ_SECONDS:-24}"
 # Every step above stops the script on failure, so reaching here means all of it passed.
 count() { ctest --test-dir "$1" -N | awk '/Total Tests:/ {print $3}'; }
 release=$(count build) asan=$(count build-asan)
-echo "test.sh: release and scalar-forced suites of ${release} tests (pytest is one), sanitizer suite of ${asan}, TSan and fuzzing done"
-echo "$((2 * release + asan + 1)) passed, 0 failed"
+echo "test.sh: release, scalar-forced and AVX2-capped suites of ${release} tests (pytest is one), sanitizer suite of ${asan}, TSan and fuzzing done"
+echo "$((3 * release + asan + 1)) passed, 0 failed"
