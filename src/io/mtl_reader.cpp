@@ -119,6 +119,7 @@ std::string texture_file_name(const std::string& args) {
 
 Expected<std::vector<std::uint32_t>> parse_mtl(std::string_view text, const std::string& path,
                                                SceneDesc& scene) {
+    text = detail::skip_utf8_bom(text);
     std::vector<std::uint32_t> added;
     std::optional<MtlState> cur;
     const std::filesystem::path dir = std::filesystem::path(path).parent_path();

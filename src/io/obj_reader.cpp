@@ -25,7 +25,7 @@ class ObjParser {
 public:
     ObjParser(std::string_view text, const std::string& path, SceneDesc* scene = nullptr,
               const LoadLimits& limits = {})
-        : text_(text)
+        : text_(detail::skip_utf8_bom(text))
         , path_(path)
         , scene_(scene)
         , limits_(limits) {}

@@ -10,6 +10,12 @@
 
 namespace tritrace::detail {
 
+/// Text files saved by some Windows tools begin with a UTF-8 byte-order mark (EF BB BF). It is
+/// not part of the first line: the text parsers drop it, so that line reads as written.
+inline std::string_view skip_utf8_bom(std::string_view text) {
+    return text.substr(0, 3) == "\xEF\xBB\xBF" ? text.substr(3) : text;
+}
+
 inline bool is_space(char ch) {
     return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\v' || ch == '\f';
 }

@@ -79,7 +79,7 @@ enum class Format { Ascii, BinaryLittle, BinaryBig };
 class PlyParser {
 public:
     PlyParser(std::string_view bytes, const std::string& path)
-        : data_(bytes)
+        : data_(detail::skip_utf8_bom(bytes))
         , path_(path) {}
 
     Expected<TriangleMesh> run() {

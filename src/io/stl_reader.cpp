@@ -136,8 +136,9 @@ Expected<SceneDesc> parse_stl(std::string_view bytes, const std::string& path) {
         if (bytes.size() == 84 + 50 * std::uint64_t(count))
             return parse_binary(bytes, path);
     }
-    if (bytes.substr(0, 5) == "solid" && std::memchr(bytes.data(), '\0', bytes.size()) == nullptr)
-        return parse_ascii(bytes, path);
+    if (const std::string_view text = detail::skip_utf8_bom(bytes);
+        text.substr(0, 5) == "solid" && std::memchr(text.data(), '\0', text.size()) == nullptr)
+        return parse_ascii(text, path);
     if (bytes.size() < 84)
         return Error{path, 0, 0,
                      "too short for a binary STL (" + std::to_string(bytes.size()) +

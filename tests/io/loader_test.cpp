@@ -4,6 +4,7 @@
 #include <tritrace/core/file.h>
 #include <tritrace/io/mesh_io.h>
 #include <tritrace/io/ray_file.h>
+#include <tritrace/io/scene_io.h>
 
 #include <gtest/gtest.h>
 
@@ -34,6 +35,34 @@ TEST(Obj, ReadsAllCornerFormsAndNegativeIndices) {
     for (int i = 0; i < 5; ++i)
         EXPECT_EQ(m->triangles[i], (Tri{0, 1, 2})) << i;
     EXPECT_EQ(m->triangles[5], (Tri{1, 3, 2}));
+}
+
+TEST(TextFormats, AUtf8ByteOrderMarkIsNotPartOfTheFirstLine) {
+    // Some Windows tools start text files with EF BB BF. Before, an OBJ lost its first vertex
+    // (the line read as an unknown statement, shifting every index after it), an MTL its first
+    // material, and an ASCII STL was taken for a binary one.
+    const std::string bom = "\xEF\xBB\xBF";
+    const auto obj = parse_obj(bom + "v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n");
+    ASSERT_TRUE(obj) << obj.error().to_string();
+    EXPECT_EQ(obj->vertex_count(), 3u);
+    EXPECT_EQ(obj->vertices[0], (Vec3{0, 0, 0}));
+    const auto ply = parse_ply(bom + "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                     "property float y\nproperty float z\nelement face 1\n"
+                                     "property list uchar int vertex_indices\nend_header\n"
+                                     "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+    ASSERT_TRUE(ply) << ply.error().to_string();
+    EXPECT_EQ(ply->triangle_count(), 1u);
+    const auto stl = parse_stl(bom + "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n"
+                                     "vertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid x\n",
+                               "bom.stl");
+    ASSERT_TRUE(stl) << stl.error().to_string();
+    EXPECT_EQ(stl->meshes.at(0).mesh.triangle_count(), 1u);
+    SceneDesc scene;
+    const auto mtl = parse_mtl(bom + "newmtl red\r\nKd 1 0 0\r\n", "bom.mtl", scene);
+    ASSERT_TRUE(mtl) << mtl.error().to_string();
+    ASSERT_EQ(scene.materials.size(), 1u);
+    EXPECT_EQ(scene.materials[0].name, "red");
+    EXPECT_EQ(scene.materials[0].base_color, (Vec3{1, 0, 0}));
 }
 
 TEST(Obj, FanTriangulatesPolygonsInOrder) {
