@@ -516,6 +516,20 @@ Expected<SceneDesc> parse_gltf(std::string_view bytes, const std::string& path, 
             err.pop_back();
         return Error{path, 0, 0, "not a valid glTF file: " + (err.empty() ? "unknown error" : err)};
     }
+    // extensionsRequired: "required to properly load this asset" (the glTF 2.0 specification).
+    // Reading around one (Draco- or meshopt-compressed buffers, say) would give wrong geometry.
+    constexpr std::string_view kSupported[] = {
+        "KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_ior",
+        "KHR_materials_transmission", "KHR_mesh_quantization"};
+    for (const std::string& ext : model.extensionsRequired)
+        if (std::find(std::begin(kSupported), std::end(kSupported), ext) == std::end(kSupported)) {
+            std::string known;
+            for (std::string_view k : kSupported)
+                known += (known.empty() ? "" : ", ") + std::string(k);
+            return Error{path, 0, 0,
+                         "requires the glTF extension '" + ext +
+                             "', which tritrace does not read (it reads " + known + ")"};
+        }
     auto scene = GltfReader(model, path).run();
     if (scene && !warn.empty())
         scene->warnings.push_back(path + ": " + warn);

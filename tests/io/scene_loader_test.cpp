@@ -220,6 +220,29 @@ TEST(Gltf, NodesMaterialsCameraAndLights) {
     EXPECT_NE(bad.error().message.find("no triangle meshes"), std::string::npos);
 }
 
+TEST(Gltf, AnUnreadRequiredExtensionIsAnErrorAReadOneIsNot) {
+    // A file that requires, say, Draco compression cannot be read around: its positions are in
+    // the compressed buffer. Extensions the reader knows may be required.
+    auto text = read_file(kData + "triangle.gltf");
+    ASSERT_TRUE(text);
+    const std::string json(text->data(), text->size());
+    const std::size_t open = json.find('{');
+    ASSERT_NE(open, std::string::npos);
+    auto requiring = [&](const std::string& ext) {
+        std::string t = json;
+        t.insert(open + 1, "\"extensionsRequired\": [\"" + ext + "\"], ");
+        return load_scene_desc(write("required_" + ext + ".gltf", t));
+    };
+    auto draco = requiring("KHR_draco_mesh_compression");
+    ASSERT_FALSE(draco);
+    EXPECT_NE(
+        draco.error().message.find("requires the glTF extension 'KHR_draco_mesh_compression'"),
+        std::string::npos)
+        << draco.error().message;
+    auto quantized = requiring("KHR_mesh_quantization");
+    EXPECT_TRUE(quantized) << quantized.error().to_string();
+}
+
 TEST(Gltf, EmbeddedTexturesAreDecodedWithTheirSampler) {
     auto d = load_scene_desc(kData + "textured.gltf");
     ASSERT_TRUE(d) << d.error().to_string();
