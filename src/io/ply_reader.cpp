@@ -195,15 +195,17 @@ private:
                 if (found != 3)
                     return Error{path_, 0, 0, "vertex element lacks x, y and z"};
                 have_vertex = true;
-            } else if (el.name == "face") {
+            } else if (el.name == "face" || el.name == "tristrips") {
+                bool indexed = false;
                 for (const Property& p : el.props)
                     if (p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index")) {
                         if (!is_integer(p.type))
-                            return Error{path_, 0, 0, "face indices must be integers"};
-                        have_face = true;
+                            return Error{path_, 0, 0, el.name + " indices must be integers"};
+                        indexed = true;
                     }
-                if (!have_face)
-                    return Error{path_, 0, 0, "face element lacks a vertex_indices list"};
+                if (!indexed)
+                    return Error{path_, 0, 0, el.name + " element lacks a vertex_indices list"};
+                have_face = true;
             }
             // Refuse counts that cannot fit in what is left, before reserving anything.
             std::size_t min_record = 0;
@@ -222,15 +224,24 @@ private:
         if (!have_vertex)
             return Error{path_, 0, 0, "no vertex element"};
         if (!have_face)
-            return Error{path_, 0, 0, "no face element"};
+            return Error{path_, 0, 0, "no face or tristrips element"};
         return std::nullopt;
+    }
+
+    /// The triangles of one triangle strip: (v0 v1 v2), (v2 v1 v3), (v2 v3 v4), ... so that
+    /// they all wind as the first.
+    void strip(const std::vector<std::uint32_t>& v) {
+        for (std::size_t i = 2; i < v.size(); ++i)
+            mesh_.triangles.push_back(i % 2 == 0 ? std::array{v[i - 2], v[i - 1], v[i]}
+                                                 : std::array{v[i - 1], v[i - 2], v[i]});
     }
 
     // --- record handling shared by both encodings ----------------------------------------
     template <typename ReadScalar, typename ReadInt>
     std::optional<Error> read_records(const Element& el, ReadScalar&& read_scalar,
                                       ReadInt&& read_int) {
-        const bool is_vertex = el.name == "vertex", is_face = el.name == "face";
+        const bool is_vertex = el.name == "vertex", is_face = el.name == "face",
+                   is_strip = el.name == "tristrips";
         if (el.props.empty()) // nothing to read, however large the count (found by fuzzing)
             return std::nullopt;
         if (is_vertex)
@@ -257,10 +268,10 @@ private:
                         return e;
                     if (n < 0)
                         return fail("negative list length");
-                    const bool indices =
-                        is_face && (prop.name == "vertex_indices" || prop.name == "vertex_index");
+                    const bool indices = (is_face || is_strip) && (prop.name == "vertex_indices" ||
+                                                                   prop.name == "vertex_index");
                     if (indices) {
-                        if (n < 3)
+                        if (is_face && n < 3)
                             return fail("face needs at least 3 vertices, found " +
                                         std::to_string(n));
                         corners_.clear();
@@ -270,6 +281,11 @@ private:
                             long long idx = 0;
                             if (auto e = read_int(prop.type, idx))
                                 return e;
+                            if (is_strip && idx == -1) { // a strip ends, the next begins
+                                strip(corners_);
+                                corners_.clear();
+                                continue;
+                            }
                             if (idx < 0 || idx > 0xFFFFFFFFll)
                                 return fail("face index " + std::to_string(idx) + " out of range");
                             corners_.push_back(static_cast<std::uint32_t>(idx));
@@ -279,7 +295,9 @@ private:
                                 return e;
                         }
                     }
-                    if (indices)
+                    if (indices && is_strip)
+                        strip(corners_);
+                    else if (indices)
                         for (std::size_t i = 1; i + 1 < corners_.size(); ++i)
                             mesh_.triangles.push_back({corners_[0], corners_[i], corners_[i + 1]});
                 } else {

@@ -210,6 +210,35 @@ TEST(Ply, ReadsBinaryBothEndiansAndIndexTypes) {
         }
 }
 
+TEST(Ply, ReadsTriangleStripsWithRestartsInBothEncodings) {
+    // Some scanner and SGI-era files hold "tristrips" instead of faces: -1 ends a strip, and
+    // every other triangle is turned so that all wind as the first.
+    const std::string header = "ply\nformat FORMAT 1.0\nelement vertex 5\nproperty float x\n"
+                               "property float y\nproperty float z\nelement tristrips 1\n"
+                               "property list int int vertex_indices\nend_header\n";
+    auto with = [&](const std::string& format) {
+        std::string h = header;
+        h.replace(h.find("FORMAT"), 6, format);
+        return h;
+    };
+    const std::vector<Tri> want = {{0, 1, 2}, {2, 1, 3}, {1, 3, 4}, {4, 3, 0}};
+    const std::string points = "0 0 0\n1 0 0\n0 1 0\n1 1 0\n2 2 0\n";
+    const auto ascii = parse_ply(with("ascii") + points + "9 0 1 2 3 -1 1 3 4 0\n");
+    ASSERT_TRUE(ascii) << ascii.error().to_string();
+    EXPECT_EQ(ascii->triangles, want);
+    std::string bin = with("binary_little_endian");
+    for (float x : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f, 1.f, 1.f, 0.f, 2.f, 2.f, 0.f})
+        put(bin, x, false);
+    put<std::int32_t>(bin, 9, false);
+    for (int i : {0, 1, 2, 3, -1, 1, 3, 4, 0})
+        put<std::int32_t>(bin, i, false);
+    const auto binary = parse_ply(bin);
+    ASSERT_TRUE(binary) << binary.error().to_string();
+    EXPECT_EQ(binary->triangles, want);
+    // Other negative indices stay errors.
+    EXPECT_FALSE(parse_ply(with("ascii") + points + "4 0 1 2 -2\n"));
+}
+
 class PlyErrors : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(PlyErrors, ReportsError) {
