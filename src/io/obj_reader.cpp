@@ -171,12 +171,26 @@ private:
     }
 
     std::optional<Error> load_mtllib(detail::Cursor& c, std::size_t line) {
-        for (;;) {
-            const std::string_view file = c.word();
-            if (file.empty())
-                break;
-            const std::filesystem::path mtl =
-                std::filesystem::path(path_).parent_path() / std::string(file);
+        // The statement lists file names separated by spaces, but exporters also write one name
+        // with spaces in it ("mtllib My Model.mtl"): the whole rest of the line is taken as one
+        // name when such a file exists, and split otherwise.
+        const std::filesystem::path dir = std::filesystem::path(path_).parent_path();
+        std::string_view rest = c.s.substr(std::min(c.pos, c.s.size()));
+        while (!rest.empty() && detail::is_space(rest.front()))
+            rest.remove_prefix(1);
+        while (!rest.empty() && detail::is_space(rest.back()))
+            rest.remove_suffix(1);
+        std::vector<std::string_view> files;
+        std::error_code ec;
+        if (rest.find_first_of(" \t") != std::string_view::npos &&
+            std::filesystem::is_regular_file(dir / std::string(rest), ec)) {
+            files.push_back(rest);
+        } else {
+            for (std::string_view f = c.word(); !f.empty() && f.front() != '#'; f = c.word())
+                files.push_back(f);
+        }
+        for (const std::string_view file : files) {
+            const std::filesystem::path mtl = dir / std::string(file);
             auto text = read_file(mtl.string(), limits_.max_file_bytes);
             if (!text) {
                 scene_->warnings.push_back(path_ + ":" + std::to_string(line) + ": " +

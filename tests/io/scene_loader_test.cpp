@@ -103,6 +103,23 @@ TEST(ObjScene, ForeignMaterialsAndLightsOutsideTheirRangesAreClampedWithAWarning
     EXPECT_NE(all.find("light 0: negative"), std::string::npos) << all;
 }
 
+TEST(ObjScene, MtllibTakesSeveralNamesOrOneWithSpaces) {
+    write("lib_red.mtl", "newmtl red\nKd 1 0 0\n");
+    write("lib_green.mtl", "newmtl green\nKd 0 1 0\n");
+    write("my blue mats.mtl", "newmtl blue\nKd 0 0 1\n");
+    const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    auto d =
+        load_scene_desc(write("libs.obj", "mtllib lib_red.mtl lib_green.mtl # two files\n" + tri +
+                                              "usemtl red\nf 1 2 3\nusemtl green\n"
+                                              "f 1 2 3\nmtllib my blue mats.mtl\n"
+                                              "usemtl blue\nf 1 2 3\n"));
+    ASSERT_TRUE(d) << d.error().to_string();
+    EXPECT_TRUE(d->warnings.empty()) << d->warnings[0];
+    EXPECT_EQ(material_named(*d, "red").base_color, (Vec3{1, 0, 0}));
+    EXPECT_EQ(material_named(*d, "green").base_color, (Vec3{0, 1, 0}));
+    EXPECT_EQ(material_named(*d, "blue").base_color, (Vec3{0, 0, 1}));
+}
+
 TEST(ObjScene, MalformedMtlAndAttributeIndicesNameFileAndLine) {
     write("bad.mtl", "newmtl a\nKd 0.5 x 0.5\n");
     auto d = load_scene_desc(
