@@ -29,7 +29,7 @@ def test_render_settings_and_aovs():
         tritrace.render(CORNELL, integrator="bidir")
     with pytest.raises(ValueError, match="spp: expected an integer"):
         tritrace.render(CORNELL, spp=0)
-    with pytest.raises(ValueError, match="unknown setting 'colour'"):
+    with pytest.raises(ValueError, match="colour: unknown setting"):
         tritrace.render(CORNELL, colour=1)
     with pytest.raises(FileNotFoundError):
         tritrace.render(SOURCE_DIR / "no_such_scene.json")

@@ -49,7 +49,15 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "Run 'tritrace --help' (or 'tritrace SUBCOMMAND --help') for usage.\n");
         return kExitUsage;
     }
-    render.given = [render_cmd](const std::string& name) { return render_cmd->count(name) > 0; };
+    // (A scene file's "render" keys are looked up here too; CLI11 throws on names it does not
+    // know, which then fail as unknown settings, naming the file.)
+    render.given = [render_cmd](const std::string& name) {
+        try {
+            return render_cmd->count(name) > 0;
+        } catch (const CLI::OptionNotFound&) {
+            return false;
+        }
+    };
 #if defined(TT_HAVE_MPI)
     // Under mpirun with more than one rank, render and trace share the work across ranks.
     std::optional<mpi::Session> session;

@@ -347,8 +347,11 @@ Expected<SceneDesc> parse_json_scene(std::string_view text, const std::string& p
                 spec.target = r.vec3(c["target"], "camera.target");
             if (c.contains("up"))
                 spec.up = r.vec3(c["up"], "camera.up");
-            if (c.contains("fov"))
+            if (c.contains("fov")) {
                 spec.fov_y_degrees = r.number(c["fov"], "camera.fov");
+                if (!(*spec.fov_y_degrees > 0 && *spec.fov_y_degrees < 180))
+                    r.fail("camera.fov", "must be in (0, 180) degrees");
+            }
             scene.camera = spec; // the file's camera wins over one from a glTF object
         }
         if (doc.contains("environment")) {

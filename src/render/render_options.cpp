@@ -38,9 +38,14 @@ std::optional<std::string> number(const std::string& key, const std::string& v, 
     double d = 0;
     const auto r = std::from_chars(v.data(), v.data() + v.size(), d);
     if (r.ec != std::errc() || r.ptr != v.data() + v.size() || !(d >= lo && d <= hi) ||
-        (std::is_integral_v<T> && d != std::floor(d)))
+        (std::is_integral_v<T> && d != std::floor(d))) {
+        auto bound = [](double b) { // 1 and 65536 for integers, not 1.0 and 65536.0
+            return std::is_integral_v<T> ? nlohmann::json(static_cast<long long>(b)).dump()
+                                         : nlohmann::json(b).dump();
+        };
         return key + ": expected " + (std::is_integral_v<T> ? "an integer" : "a number") + " in [" +
-               nlohmann::json(lo).dump() + ", " + nlohmann::json(hi).dump() + "], not '" + v + "'";
+               bound(lo) + ", " + bound(hi) + "], not '" + v + "'";
+    }
     out = static_cast<T>(d);
     return std::nullopt;
 }
@@ -121,7 +126,7 @@ std::optional<std::string> RenderOptions::set(const std::string& key, const std:
         }
         return std::nullopt;
     }
-    return "unknown setting '" + key + "'";
+    return key + ": unknown setting";
 }
 
 std::optional<Error> apply_scene_settings(const std::string& json_text, const std::string& path,

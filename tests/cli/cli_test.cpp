@@ -97,6 +97,19 @@ TEST(Cli, HelpAndUsageErrors) {
     const CliRun nodir = run("render x.obj -o " + kOut + "/no/such/dir/y.png");
     EXPECT_EQ(nodir.code, 2);
     EXPECT_NE(nodir.err.find("is not a directory"), std::string::npos) << nodir.err;
+    // A scene file's render settings are checked as the options are, naming the file's key.
+    write_text(kOut + "/settings.json", "{\"objects\": [{\"file\": \"" + kSrc +
+                                            "/examples/bunny.obj\"}], \"render\": {\"sp\": 4}}");
+    const CliRun key = run("render " + kOut + "/settings.json -o " + kOut + "/s.png");
+    EXPECT_EQ(key.code, 1);
+    EXPECT_NE(key.err.find("settings.json: render.sp: unknown setting"), std::string::npos)
+        << key.err;
+    write_text(kOut + "/settings.json", "{\"objects\": [{\"file\": \"" + kSrc +
+                                            "/examples/bunny.obj\"}], \"render\": {\"width\": 0}}");
+    const CliRun width = run("render " + kOut + "/settings.json -o " + kOut + "/s.png");
+    EXPECT_NE(width.err.find("render.width: expected an integer in [1, 65536], not '0'"),
+              std::string::npos)
+        << width.err;
     const CliRun hits = run("trace a.obj b.rays -o " + kOut + "/no/such/dir/c.hits");
     EXPECT_EQ(hits.code, 2);
     EXPECT_NE(hits.err.find("is not a directory"), std::string::npos) << hits.err;

@@ -351,6 +351,8 @@ TEST(JsonScene, ErrorsNameTheFieldOrLine) {
          "materials.m.emission: must not be negative"},
         {"{\"objects\": [{\"file\": \"" + obj + "\"}], \"environment\": {\"strength\": -2}}",
          "environment.strength: must not be negative"},
+        {"{\"objects\": [{\"file\": \"" + obj + "\"}], \"camera\": {\"fov\": 180}}",
+         "camera.fov: must be in (0, 180) degrees"},
     };
     for (const Case& c : cases) {
         auto d = load_scene_desc(write("scene_error.json", c.text));
