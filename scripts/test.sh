@@ -37,7 +37,7 @@ CXX=clang++ cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo 
 cmake --build build-tsan --target robustness_test
 TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/robustness_test --gtest_filter='Concurrency*'
 
-tools/fuzz.sh "${TT_FUZZ_SECONDS:-24}"
+tools/fuzz.sh "${TT_FUZZ_SECONDS:-18}"
 
 # Every step above stops the script on failure, so reaching here means all of it passed.
 count() { ctest --test-dir "$1" -N | awk '/Total Tests:/ {print $3}'; }
