@@ -94,14 +94,7 @@ struct IndexedLeaves {
             const __m256 regs[9] = {cx[0], cy[0], cx[1], cy[1], cx[2], cy[2], U, V, W};
             for (int i = 0; i < 9; ++i)
                 _mm256_store_ps(f[i], regs[i]);
-            for (int l = 0; l < 8; ++l)
-                if (zm & (1u << l)) {
-                    const double dax = f[0][l], day = f[1][l], dbx = f[2][l], dby = f[3][l],
-                                 dcx = f[4][l], dcy = f[5][l];
-                    f[6][l] = static_cast<float>(dcx * dby - dcy * dbx);
-                    f[7][l] = static_cast<float>(dax * dcy - day * dcx);
-                    f[8][l] = static_cast<float>(dbx * day - dby * dax);
-                }
+            edge_functions_double(f, zm);
             U = _mm256_load_ps(f[6]);
             V = _mm256_load_ps(f[7]);
             W = _mm256_load_ps(f[8]);
@@ -149,18 +142,7 @@ struct IndexedLeaves {
             ++counts->packets;
         const IndexedLeaf& L = leaves[i];
         float t[8], u[8], v[8];
-        unsigned m = test8(L, s, best_t, t, u, v);
-        while (m) {
-            const int l = __builtin_ctz(m);
-            m &= m - 1;
-            if (t[l] < best_t || (t[l] == best_t && L.prim[l] < hit.prim)) {
-                best_t = t[l];
-                hit = {t[l], u[l], v[l], L.prim[l]};
-                if constexpr (AnyHit)
-                    return true;
-            }
-        }
-        return false;
+        return take_hits<AnyHit>(test8(L, s, best_t, t, u, v), t, u, v, L.prim, best_t, hit);
     }
 };
 

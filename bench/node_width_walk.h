@@ -59,6 +59,38 @@ bool setup(const Ray& r, Setup& s) {
     return true;
 }
 
+/// The watertight tests' fallback: in the lanes of `lanes`, U, V, W (rows 6-8 of `f`) again in
+/// double from the sheared corners ax, ay, bx, by, cx, cy (rows 0-5), as the library does.
+template <int N>
+void edge_functions_double(float (&f)[9][N], unsigned lanes) {
+    for (int l = 0; l < N; ++l)
+        if (lanes & (1u << l)) {
+            const double dax = f[0][l], day = f[1][l], dbx = f[2][l], dby = f[3][l], dcx = f[4][l],
+                         dcy = f[5][l];
+            f[6][l] = static_cast<float>(dcx * dby - dcy * dbx);
+            f[7][l] = static_cast<float>(dax * dcy - day * dcx);
+            f[8][l] = static_cast<float>(dbx * day - dby * dax);
+        }
+}
+
+/// The library's rule for the hits of one leaf test (bit l of `m`: lane l hit at t[l]): the
+/// closest, ties to the lower id; true when an any-hit walk is over.
+template <bool AnyHit>
+bool take_hits(unsigned m, const float* t, const float* u, const float* v,
+               const std::uint32_t* prim, float& best_t, Hit& hit) {
+    while (m) {
+        const int l = __builtin_ctz(m);
+        m &= m - 1;
+        if (t[l] < best_t || (t[l] == best_t && prim[l] < hit.prim)) {
+            best_t = t[l];
+            hit = {t[l], u[l], v[l], prim[l]};
+            if constexpr (AnyHit)
+                return true;
+        }
+    }
+    return false;
+}
+
 /// The library's 4-lane watertight test (X86PacketOps::packet), operation for operation.
 unsigned packet_test(const TriPacket4& p, const Setup& s, float t_max, float t[4], float u[4],
                      float v[4]) {
@@ -94,14 +126,7 @@ unsigned packet_test(const TriPacket4& p, const Setup& s, float t_max, float t[4
         const __m128 regs[9] = {ax, ay, bx, by, cx, cy, U, V, W};
         for (int i = 0; i < 9; ++i)
             _mm_store_ps(f[i], regs[i]);
-        for (int l = 0; l < 4; ++l)
-            if (zm & (1 << l)) {
-                const double dax = f[0][l], day = f[1][l], dbx = f[2][l], dby = f[3][l],
-                             dcx = f[4][l], dcy = f[5][l];
-                f[6][l] = static_cast<float>(dcx * dby - dcy * dbx);
-                f[7][l] = static_cast<float>(dax * dcy - day * dcx);
-                f[8][l] = static_cast<float>(dbx * day - dby * dax);
-            }
+        edge_functions_double(f, static_cast<unsigned>(zm));
         U = _mm_load_ps(f[6]);
         V = _mm_load_ps(f[7]);
         W = _mm_load_ps(f[8]);
@@ -204,17 +229,9 @@ struct PacketLeaves {
             if constexpr (Count)
                 ++counts->packets;
             float t[4], u[4], v[4];
-            unsigned m = packet_test(pk, s, best_t, t, u, v);
-            while (m) {
-                const int l = __builtin_ctz(m);
-                m &= m - 1;
-                if (t[l] < best_t || (t[l] == best_t && pk.prim[l] < hit.prim)) {
-                    best_t = t[l];
-                    hit = {t[l], u[l], v[l], pk.prim[l]};
-                    if constexpr (AnyHit)
-                        return true;
-                }
-            }
+            const unsigned m = packet_test(pk, s, best_t, t, u, v);
+            if (take_hits<AnyHit>(m, t, u, v, pk.prim, best_t, hit))
+                return true;
         }
         return false;
     }
