@@ -94,5 +94,8 @@ int run_rays(const RaysArgs& args);
 
 /// Prints "tritrace: error: <error>" to stderr and returns kExitFailure.
 int report(const Error& error);
+/// An output given with -o that cannot be written: prints "tritrace: error: -o PATH: <why>" and
+/// returns kExitUsage.
+int refuse_output(const std::string& path, const Error& why);
 
 } // namespace tritrace::cli

@@ -349,12 +349,9 @@ int run_trace(const Session& s, const TraceArgs& a, double timeout_s) {
     {
         Watchdog dog(timeout_s, "loading the scene and rays", s.rank());
         // Rank 0 writes the hits: it refuses an output it could not create before any work.
-        if (s.rank() == 0) {
-            if (auto ok = check_output_directory(a.output); !ok) {
-                fmt::print(stderr, "tritrace: error: -o {}: {}\n", a.output, ok.error().message);
-                code = kExitUsage;
-            }
-        }
+        if (s.rank() == 0)
+            if (auto ok = check_output_directory(a.output); !ok)
+                code = refuse_output(a.output, ok.error());
         if (code == 0) {
             auto r = read_rays(a.rays, a.accel.max_input_bytes());
             if (!r) {

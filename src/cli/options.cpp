@@ -191,4 +191,9 @@ int report(const Error& error) {
     return kExitFailure;
 }
 
+int refuse_output(const std::string& path, const Error& why) {
+    fmt::print(stderr, "tritrace: error: -o {}: {}\n", path, why.message);
+    return kExitUsage;
+}
+
 } // namespace tritrace::cli

@@ -130,10 +130,8 @@ int prepare_render(const RenderArgs& args, PreparedRender& job, bool verbose) {
     const RenderArgs& a = args;
     // Before loading and rendering, which may take hours: an output that cannot be written.
     // (Under MPI only rank 0 writes, so only its directory must exist: `verbose` is rank 0.)
-    if (auto ok = check_image_path(a.output, verbose); !ok) {
-        fmt::print(stderr, "tritrace: error: -o {}: {}\n", a.output, ok.error().message);
-        return kExitUsage;
-    }
+    if (auto ok = check_image_path(a.output, verbose); !ok)
+        return refuse_output(a.output, ok.error());
     Timer load_timer;
     std::string settings;
     auto desc = load_scene_desc(a.scene, LoadLimits{a.accel.max_input_bytes()}, &settings);

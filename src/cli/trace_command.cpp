@@ -46,10 +46,8 @@ void print_trace_summary(const TraceArgs& a, const LoadedScene& loaded, std::spa
 
 int run_trace(const TraceArgs& a) {
     // Before the load, the build and the queries: a .hits file that could not be created.
-    if (auto ok = check_output_directory(a.output); !ok) {
-        fmt::print(stderr, "tritrace: error: -o {}: {}\n", a.output, ok.error().message);
-        return kExitUsage;
-    }
+    if (auto ok = check_output_directory(a.output); !ok)
+        return refuse_output(a.output, ok.error());
     auto rays = read_rays(a.rays, a.accel.max_input_bytes());
     if (!rays)
         return report(rays.error());
