@@ -974,6 +974,11 @@ public:
         std::lock_guard lock(progress_mutex_);
         const float done =
             std::min(1.0f, static_cast<float>(before + placed) / static_cast<float>(total));
+        // Another thread may have counted later but taken the lock first: the callback sees a
+        // fraction that never goes back.
+        if (done <= reported_)
+            return;
+        reported_ = done;
         if (!cfg_.progress(done))
             cancelled_ = true;
     }
@@ -983,6 +988,7 @@ public:
     const TriangleMesh* mesh_; // spatial splits when set
     float root_area_ = 0;
     std::size_t total_ = 0; // references at the start, for progress
+    float reported_ = 0;    // the last fraction given to the callback (under progress_mutex_)
     const int bins_;
     const std::size_t max_leaf_;
     const bool simd_; // SSE2 code where it is not the only code (see BvhBuildConfig::simd)
