@@ -161,6 +161,7 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
                                   [](const detail::PrimRef& r) { return r.pad_ != 0; }),
                    refs.end());
 
+    const std::size_t left_out = n - refs.size();
     const double prep_ms = timer.elapsed_ms();
     detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config, &mesh);
     LargeVector<detail::PrimRef>().swap(refs); // the tree keeps the ids: free the pages now
@@ -179,6 +180,9 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
     out.root_ = wide.root;
     out.mesh_hash_ = hash;
     out.triangle_count_ = static_cast<std::uint32_t>(n);
+    out.config_ = config;
+    out.config_.progress = nullptr;
+    out.left_out_ = static_cast<std::uint32_t>(left_out);
     out.build_times_ = {prep_ms, sah_ms - prep_ms, collapse_ms - sah_ms};
     out.update_traversal_hints();
     return out;
@@ -236,12 +240,51 @@ void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) con
     }
 }
 
-void Bvh::refit(const TriangleMesh& mesh) {
+bool Bvh::misses_hittable_triangles(const TriangleMesh& mesh) {
+    if (left_out_ == 0)
+        return false;
+    // Which triangles the packets hold (High's spatial splits hold some in several lanes).
+    const std::size_t n = mesh.triangle_count();
+    std::vector<std::uint8_t> stored(n, 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, packets_.size(), 1024),
+                      [&](const auto& r) {
+                          for (std::size_t i = r.begin(); i < r.end(); ++i)
+                              for (std::uint32_t prim : packets_[i].prim)
+                                  if (prim != kInvalidPrim)
+                                      std::atomic_ref<std::uint8_t>(stored[prim])
+                                          .store(1, std::memory_order_relaxed);
+                      });
+    std::atomic<bool> found{false};
+    std::atomic<std::size_t> missing{0};
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+        std::size_t m = 0;
+        for (std::size_t i = r.begin(); i < r.end(); ++i)
+            if (!stored[i]) {
+                ++m;
+                const auto c = mesh.corners(i);
+                if (!is_degenerate(c[0], c[1], c[2]))
+                    found.store(true, std::memory_order_relaxed);
+            }
+        missing.fetch_add(m, std::memory_order_relaxed);
+    });
+    left_out_ = static_cast<std::uint32_t>(missing.load()); // known from now on (after load())
+    return found;
+}
+
+Bvh::RefitResult Bvh::refit(const TriangleMesh& mesh) {
     if (mesh.triangle_count() != triangle_count_)
         throw std::invalid_argument(
             "Bvh::refit: the mesh has " + std::to_string(mesh.triangle_count()) +
             " triangles, the BVH was built over " + std::to_string(triangle_count_));
     mesh.validate();
+    // The tree has no place for a triangle the build left out (it was degenerate then): if one
+    // can be hit now, only a new tree gives the moved mesh's hits.
+    if (misses_hittable_triangles(mesh)) {
+        const SimdPath path = path_;
+        *this = build(mesh, config_);
+        path_ = path;
+        return RefitResult::Rebuilt;
+    }
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, packets_.size(), 1024), [&](const auto& r) {
             for (std::size_t i = r.begin(); i < r.end(); ++i)
@@ -301,6 +344,7 @@ void Bvh::refit(const TriangleMesh& mesh) {
     }
     mesh_hash_ = mesh_hash(mesh);
     update_traversal_hints();
+    return RefitResult::Refitted;
 }
 
 void Bvh::update_traversal_hints() noexcept {

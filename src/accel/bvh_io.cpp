@@ -95,6 +95,7 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
     out.root_ = NodeRef{h.root};
     out.mesh_hash_ = h.mesh_hash;
     out.triangle_count_ = h.triangle_count;
+    out.left_out_ = kUnknown; // refit() looks for them
     // Check every reference, so a corrupt file cannot make traversal read out of bounds.
     auto valid_ref = [&](NodeRef r, std::size_t parent) {
         if (r.empty())

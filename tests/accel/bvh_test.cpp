@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <limits>
 #include <optional>
@@ -927,6 +928,89 @@ TEST(Bvh, RefitFollowsMovedVertices) {
     TriangleMesh other = mesh;
     other.triangles.pop_back();
     EXPECT_THROW(bvh.refit(other), std::invalid_argument);
+}
+
+// A triangle degenerate at build time is not in the tree; once it can be hit, refit must not
+// keep a tree without it (the moved mesh's oracle hits it). Triangles that become degenerate,
+// or stay so, keep the tree.
+TEST(Bvh, RefitRebuildsWhenATriangleLeftOutCanBeHit) {
+    for (std::uint64_t seed = 0; seed < 6; ++seed) {
+        TriangleMesh mesh = test::make_random_triangles(100 + seed, 400);
+        const float nan = std::numeric_limits<float>::quiet_NaN();
+        // Collapse every 7th triangle to a point or a segment, or give it a NaN corner.
+        std::vector<std::array<Vec3, 3>> saved;
+        for (std::size_t i = 0; i < mesh.triangle_count(); i += 7) {
+            const auto& t = mesh.triangles[i];
+            saved.push_back(mesh.corners(i));
+            switch (i % 3) {
+            case 0:
+                mesh.vertices[t[1]] = mesh.vertices[t[2]] = mesh.vertices[t[0]];
+                break;
+            case 1:
+                mesh.vertices[t[2]] = (mesh.vertices[t[0]] + mesh.vertices[t[1]]) * 0.5f;
+                break;
+            default:
+                mesh.vertices[t[1]].y = nan;
+                break;
+            }
+        }
+        BvhBuildConfig cfg;
+        cfg.quality = seed % 2 ? BuildQuality::High : BuildQuality::Medium;
+        cfg.max_leaf_size = 4;
+        const Bvh built = Bvh::build(mesh, cfg);
+        const std::vector<Ray> rays = test::make_random_rays(200 + seed, 2000);
+
+        // Moving only the hittable triangles keeps the tree.
+        TriangleMesh moved = mesh;
+        for (std::size_t i = 0; i < moved.triangle_count(); ++i)
+            if (i % 7 != 0)
+                for (std::uint32_t v : moved.triangles[i])
+                    moved.vertices[v] = moved.vertices[v] * 0.9f;
+        Bvh kept = built;
+        EXPECT_EQ(kept.refit(moved), Bvh::RefitResult::Refitted);
+        EXPECT_EQ(kept.stats().nodes, built.stats().nodes);
+
+        // Restoring some of the left-out ones (and collapsing others) rebuilds.
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < moved.triangle_count(); i += 7, ++k) {
+            const auto& t = moved.triangles[i];
+            if (k % 2 == 0)
+                for (int c = 0; c < 3; ++c)
+                    moved.vertices[t[c]] = saved[k][c];
+        }
+        for (std::size_t i = 3; i < moved.triangle_count(); i += 11) {
+            const auto& t = moved.triangles[i];
+            moved.vertices[t[1]] = moved.vertices[t[0]];
+        }
+        const BruteForce<WatertightKernel, float> oracle(moved);
+        for (bool via_file : {false, true}) {
+            Bvh bvh = built;
+            if (via_file) { // a loaded BVH does not know what its build left out
+                const std::string path = TT_BINARY_DIR "/refit_left_out.bvh";
+                ASSERT_TRUE(built.save(path));
+                auto back = Bvh::load(path, mesh);
+                ASSERT_TRUE(back) << back.error().to_string();
+                bvh = std::move(*back);
+            }
+            bvh.set_simd_path(SimdPath::Scalar);
+            EXPECT_EQ(bvh.refit(moved), Bvh::RefitResult::Rebuilt);
+            EXPECT_EQ(bvh.simd_path(), SimdPath::Scalar) << "the rebuild keeps the chosen path";
+            // Refitting the same mesh again keeps the new tree.
+            EXPECT_EQ(bvh.refit(moved), Bvh::RefitResult::Refitted);
+            for (SimdPath path : supported_paths()) {
+                bvh.set_simd_path(path);
+                std::vector<Hit> closest(rays.size()), any(rays.size());
+                bvh.intersect(rays, closest);
+                bvh.intersect(rays, any, Query::AnyHit);
+                for (std::size_t i = 0; i < rays.size(); ++i) {
+                    const Hit want = oracle.intersect(rays[i]);
+                    expect_same_hit(bvh.intersect(rays[i]), want, i);
+                    expect_same_hit(closest[i], want, i);
+                    EXPECT_EQ(any[i].found(), want.found()) << "ray " << i;
+                }
+            }
+        }
+    }
 }
 
 TEST(Bvh, SaveAndLoadRoundTripAndRejectOtherMeshes) {

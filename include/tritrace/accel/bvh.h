@@ -83,10 +83,18 @@ public:
     /// the same on every path, as they visit nodes in the same order).
     Hit intersect_counted(const Ray& ray, Query q, WorkCounts& counts) const noexcept;
 
+    /// What refit() did.
+    enum class RefitResult {
+        Refitted, ///< the tree was kept, its boxes and triangles updated
+        Rebuilt,  ///< built anew: a triangle left out of the tree can now be hit
+    };
     /// Recomputes triangle data and boxes after vertices moved; the topology (triangle list)
     /// must be the one built from. The tree is kept, so its quality falls with large motion.
+    /// A triangle that was degenerate when the tree was built is not in it; if such a triangle
+    /// is no longer degenerate, refit() builds the tree anew (with the settings of the build,
+    /// or the default ones for a loaded BVH), so the hits stay those of the moved mesh.
     /// Throws std::invalid_argument when the mesh differs in triangle count.
-    void refit(const TriangleMesh& mesh);
+    RefitResult refit(const TriangleMesh& mesh);
 
     /// Writes the BVH to a versioned binary file (atomically).
     Expected<void> save(const std::string& path) const;
@@ -116,6 +124,9 @@ private:
         float beam_limit = 0, center[3] = {0, 0, 0}, radius = 0;
     };
     void update_traversal_hints() noexcept;
+    /// True when a triangle that is not in the tree is not degenerate in `mesh`; counts the
+    /// triangles not in the tree into left_out_.
+    bool misses_hittable_triangles(const TriangleMesh& mesh);
     /// The arrays and hints the per-ISA traversal code reads.
     detail::BvhView traversal_view() const noexcept;
 
@@ -125,6 +136,9 @@ private:
     std::uint64_t mesh_hash_ = 0;
     std::uint32_t triangle_count_ = 0; ///< of the mesh built from, degenerate ones included
     SimdPath path_ = default_simd_path();
+    BvhBuildConfig config_;      ///< of the build, without its progress callback (refit)
+    std::uint32_t left_out_ = 0; ///< triangles not in the tree; kUnknown after load()
+    static constexpr std::uint32_t kUnknown = 0xFFFFFFFFu;
     BvhBuildTimes build_times_;
     TraversalHints hints_;
 };
