@@ -5,6 +5,7 @@
 #include "traverse.h"
 
 #include <tritrace/accel/bvh.h>
+#include <tritrace/core/hash.h>
 #include <tritrace/core/timer.h>
 
 #include <tbb/parallel_for.h>
@@ -437,24 +438,10 @@ BvhStats Bvh::stats() const {
 }
 
 std::uint64_t Bvh::mesh_hash(const TriangleMesh& mesh) noexcept {
-    // FNV-1a over 64-bit words (then the tail bytes): fast enough to run on every build.
-    std::uint64_t h = 1469598103934665603ull;
-    auto mix = [&h](const void* data, std::size_t bytes) {
-        const auto* p = static_cast<const unsigned char*>(data);
-        std::size_t i = 0;
-        for (; i + 8 <= bytes; i += 8) {
-            std::uint64_t w;
-            std::memcpy(&w, p + i, 8);
-            h = (h ^ w) * 1099511628211ull;
-        }
-        for (; i < bytes; ++i)
-            h = (h ^ p[i]) * 1099511628211ull;
-    };
     const std::uint64_t counts[2] = {mesh.vertex_count(), mesh.triangle_count()};
-    mix(counts, sizeof counts);
-    mix(mesh.vertices.data(), mesh.vertices.size() * sizeof(Vec3));
-    mix(mesh.triangles.data(), mesh.triangles.size() * sizeof(mesh.triangles[0]));
-    return h;
+    std::uint64_t h = hash_bytes(counts, sizeof counts);
+    h = hash_bytes(mesh.vertices.data(), mesh.vertices.size() * sizeof(Vec3), h);
+    return hash_bytes(mesh.triangles.data(), mesh.triangles.size() * sizeof(mesh.triangles[0]), h);
 }
 
 } // namespace tritrace

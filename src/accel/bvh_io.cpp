@@ -2,6 +2,7 @@
 // Bvh::save and Bvh::load: a versioned binary image of the nodes and packets.
 #include <tritrace/accel/bvh.h>
 #include <tritrace/core/file.h>
+#include <tritrace/core/hash.h>
 
 #include <algorithm>
 #include <bit>
@@ -13,7 +14,9 @@ namespace tritrace {
 namespace {
 
 constexpr char kMagic[8] = {'T', 'T', 'B', 'V', 'H', '8', 'W', '4'};
-constexpr std::uint32_t kVersion = 1;
+// 2 (2026-12-20): the payload's hash. Version 1 files are refused ("rebuild it"); --bvh-cache
+// rebuilds them.
+constexpr std::uint32_t kVersion = 2;
 constexpr std::uint32_t kLittle = 0x01020304u; // stored natively: reads back the same only on a
                                                // machine of the same byte order
 
@@ -28,8 +31,9 @@ struct FileHeader {
     std::uint32_t root;
     std::uint32_t node_bytes;
     std::uint32_t packet_bytes;
+    std::uint64_t payload_hash; // hash_bytes of the nodes and packets that follow
 };
-static_assert(sizeof(FileHeader) == 56);
+static_assert(sizeof(FileHeader) == 64);
 
 } // namespace
 
@@ -55,6 +59,8 @@ Expected<void> Bvh::save(const std::string& path) const {
     p += nodes_.size() * sizeof(Bvh8Node);
     if (!packets_.empty())
         std::memcpy(p, packets_.data(), packets_.size() * sizeof(TriPacket4));
+    h.payload_hash = hash_bytes(buf.data() + sizeof h, buf.size() - sizeof h);
+    std::memcpy(buf.data(), &h, sizeof h);
     return write_file_atomically(path, buf);
 }
 
@@ -83,6 +89,10 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
         return Error{path, 0, 0, "BVH file size does not match its header"};
     if (h.triangle_count != mesh.triangle_count() || h.mesh_hash != mesh_hash(mesh))
         return Error{path, 0, 0, "BVH file was built for another mesh (hash mismatch)"};
+    // The checks below keep traversal in bounds, but a damaged box or vertex inside them would
+    // give wrong hits without a word.
+    if (hash_bytes(b.data() + sizeof h, payload) != h.payload_hash)
+        return Error{path, 0, 0, "BVH file is damaged (its nodes and packets fail their checksum)"};
     Bvh out;
     out.nodes_.resize(h.node_count);
     out.packets_.resize(h.packet_count);

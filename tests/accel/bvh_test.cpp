@@ -7,6 +7,7 @@
 #include <tritrace/accel/bvh.h>
 #include <tritrace/accel/traverse.h>
 #include <tritrace/core/file.h>
+#include <tritrace/core/hash.h>
 #include <tritrace/core/parallel.h>
 #include <tritrace/geometry/kernels.h>
 #include <tritrace/render/ray_sets.h>
@@ -15,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #include <optional>
@@ -1038,19 +1040,44 @@ TEST(Bvh, SaveAndLoadRoundTripAndRejectOtherMeshes) {
     bad[0] = 'X';
     ASSERT_TRUE(write_file_atomically(dir + "/bad.bvh", bad));
     EXPECT_NE(Bvh::load(dir + "/bad.bvh", mesh).error().message.find("magic"), std::string::npos);
+    // One flipped bit in a vertex or a box passes every structural check but would give wrong
+    // hits: the payload's checksum refuses it.
+    constexpr std::size_t kHeader = 64, kHashAt = 56;
+    for (const std::size_t at : {kHeader + 5, bytes->size() - 100}) {
+        std::vector<std::uint8_t> flipped(bytes->begin(), bytes->end());
+        flipped[at] ^= 0x04;
+        ASSERT_TRUE(write_file_atomically(dir + "/flipped.bvh", flipped));
+        const auto damaged = Bvh::load(dir + "/flipped.bvh", mesh);
+        ASSERT_FALSE(damaged);
+        EXPECT_NE(damaged.error().message.find("damaged"), std::string::npos);
+    }
+    std::vector<std::uint8_t> old_version(bytes->begin(), bytes->end());
+    old_version[8] = 1;
+    ASSERT_TRUE(write_file_atomically(dir + "/v1.bvh", old_version));
+    EXPECT_NE(Bvh::load(dir + "/v1.bvh", mesh).error().message.find("version 1, expected 2"),
+              std::string::npos);
+    // The structural checks, on files whose checksum is made to match (as a crafted file's
+    // would be): traversal must never read out of bounds.
+    auto rehashed = [&](std::vector<std::uint8_t> b) {
+        const std::uint64_t h = hash_bytes(b.data() + kHeader, b.size() - kHeader);
+        std::memcpy(b.data() + kHashAt, &h, sizeof h);
+        return b;
+    };
     std::vector<std::uint8_t> ref(bytes->begin(), bytes->end());
-    const std::size_t child0 = 56 + offsetof(Bvh8Node, child);
+    const std::size_t child0 = kHeader + offsetof(Bvh8Node, child);
     ref[child0] = 0x7f; // node index far beyond the array
     ref[child0 + 1] = ref[child0 + 2] = 0x7f;
     ref[child0 + 3] = 0x00;
-    ASSERT_TRUE(write_file_atomically(dir + "/ref.bvh", ref));
-    EXPECT_FALSE(Bvh::load(dir + "/ref.bvh", mesh));
+    ASSERT_TRUE(write_file_atomically(dir + "/ref.bvh", rehashed(ref)));
+    const auto bad_ref = Bvh::load(dir + "/ref.bvh", mesh);
+    ASSERT_FALSE(bad_ref);
+    EXPECT_NE(bad_ref.error().message.find("bad child reference"), std::string::npos);
     // An empty child slot must have the empty box: a ray entering it would follow the empty
     // reference (its bits read as a leaf far beyond the packets).
     std::vector<std::uint8_t> empty(bytes->begin(), bytes->end());
     for (int k = 0; k < 4; ++k)
         empty[child0 + static_cast<std::size_t>(k)] = 0xff;
-    ASSERT_TRUE(write_file_atomically(dir + "/empty.bvh", empty));
+    ASSERT_TRUE(write_file_atomically(dir + "/empty.bvh", rehashed(empty)));
     const auto refused = Bvh::load(dir + "/empty.bvh", mesh);
     ASSERT_FALSE(refused);
     EXPECT_NE(refused.error().message.find("empty child"), std::string::npos);

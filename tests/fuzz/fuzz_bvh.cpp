@@ -2,14 +2,17 @@
 // libFuzzer target for Bvh::load: any file must be refused with an Error or give a BVH whose
 // traversal stays in bounds (under ASan) on every SIMD path, single rays and batches, closest
 // and any hit. The mesh is fixed, so mutations of the seed (tests/fuzz/corpus/bvh, a saved BVH
-// of this mesh) pass the mesh-hash check and reach the node and packet checks.
+// of this mesh) pass the mesh-hash check; the payload's checksum is set to match each input
+// (as a crafted file's would be), so they also reach the node and packet checks.
 #include <tritrace/accel/bvh.h>
 #include <tritrace/core/file.h>
+#include <tritrace/core/hash.h>
 
 #include <unistd.h>
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <string>
 #include <vector>
@@ -52,7 +55,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     static const tritrace::TriangleMesh mesh = fuzz_mesh();
     static const std::vector<tritrace::Ray> rays = fuzz_rays();
     static const std::string path = "/tmp/tritrace_fuzz_bvh_" + std::to_string(::getpid());
-    if (!tritrace::write_file_atomically(path, std::span<const std::uint8_t>(data, size)))
+    std::vector<std::uint8_t> file(data, data + size);
+    constexpr std::size_t kHeader = 64, kHashAt = 56; // FileHeader in src/accel/bvh_io.cpp
+    if (size >= kHeader) {
+        const std::uint64_t h = tritrace::hash_bytes(file.data() + kHeader, size - kHeader);
+        std::memcpy(file.data() + kHashAt, &h, sizeof h);
+    }
+    if (!tritrace::write_file_atomically(path, file))
         return 0;
     auto bvh = tritrace::Bvh::load(path, mesh);
     if (!bvh) {

@@ -115,7 +115,8 @@ public:
     /// Chooses the traversal code; throws std::invalid_argument if it is not supported here.
     void set_simd_path(SimdPath path);
 
-    /// 64-bit FNV-1a hash of the mesh's vertices and triangles, as stored by save().
+    /// 64-bit hash (hash_bytes, core/hash.h) of the mesh's vertex and triangle counts, vertices
+    /// and triangles, as stored by save().
     static std::uint64_t mesh_hash(const TriangleMesh& mesh) noexcept;
 
 private:
