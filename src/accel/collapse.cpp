@@ -43,17 +43,48 @@ public:
         out_ = &out;
         if (b_.nodes.empty())
             return out;
+        // The top kTopLevels levels of wide nodes are made here; each inner child below them is
+        // a task. Tasks are counted in parallel (wide nodes, leaves, packets), their runs placed
+        // one after another behind the top's, and made in parallel straight into place: the
+        // layout depends only on the tree (every parent before its children), not on threads.
+        // (Made serially, the wide nodes took half the collapse: 18-70 ms on the 2M-triangle
+        // terrain, whose whole collapse now takes 43 instead of 53-75 ms.)
+        std::vector<Bvh8Node> top_nodes;
+        std::vector<Leaf> top_leaves;
+        Cursor top;
+        out.root = make<Mode::Top>(0, top, &top_nodes, &top_leaves, 0);
+        std::vector<Cursor> base(tasks_.size() + 1);
+        base[0] = top;
+        tbb::parallel_for(std::size_t(0), tasks_.size(), [&](std::size_t t) {
+            Cursor c;
+            make<Mode::Count>(tasks_[t].bvh2, c, nullptr, nullptr, 0);
+            base[t + 1] = c;
+        });
+        for (std::size_t t = 1; t <= tasks_.size(); ++t) { // sizes into starts
+            base[t].node += base[t - 1].node;
+            base[t].leaf += base[t - 1].leaf;
+            base[t].packet += base[t - 1].packet;
+        }
+        const Cursor total = base.back();
+        if (total.packet > NodeRef::kMaxFirstPacket)
+            throw std::length_error("BVH: too many triangles for the node encoding");
         // Fresh pages are a large part of the build time (in a VM, up to 5 ms per 2 MiB page
-        // on first touch), so the binary tree goes back to the allocator as soon as the 8-wide
-        // nodes are made, before the packets (the largest array) are allocated, which may then
-        // reuse its pages. (Bvh::build freed the references already: the tree keeps the ids.)
-        // Reserved, in huge pages: a growing std::vector faults in 4 KiB pages one by one.
-        leaves_.reserve(b_.leaves);
-        // (A wide node opens max_children - 1 binary ones at best, 3 or more on the scenes.)
-        out.nodes.reserve(b_.inner / (max_children_ < 4 ? max_children_ - 1 : 3) + 1);
-        out.root = b_.nodes[0].is_leaf() ? make_leaf(b_.nodes[0]) : make_inner(0);
+        // on first touch): the arrays are sized once, in huge pages. (The nodes' constructors
+        // touch theirs here; the leaves' and packets' are first touched by the tasks filling
+        // them. Bvh::build freed the references already: the tree keeps the ids.)
+        out.nodes.resize(total.node);
+        leaves_.resize(total.leaf);
+        std::copy(top_nodes.begin(), top_nodes.end(), out.nodes.begin());
+        std::copy(top_leaves.begin(), top_leaves.end(), leaves_.begin());
+        tbb::parallel_for(std::size_t(0), tasks_.size(), [&](std::size_t t) {
+            Cursor c = base[t];
+            const NodeRef ref = make<Mode::Write>(tasks_[t].bvh2, c, nullptr, nullptr, 0);
+            out.nodes[tasks_[t].parent].child[tasks_[t].slot] = ref;
+        });
+        // The binary tree goes back to the allocator before the packets (the largest array) are
+        // allocated, which may then reuse its pages.
         LargeVector<Bvh2Node>().swap(b_.nodes); // (clear() would keep the memory)
-        out.packets.resize(b_.packets);
+        out.packets.resize(total.packet);
         // Packing the triangles is the costly part (random reads of the mesh): in parallel.
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 256),
                           [&](const auto& r) {
@@ -67,33 +98,41 @@ private:
     struct Leaf {
         std::uint32_t first_packet, first_ref, count;
     };
+    /// Where the next wide node, leaf and packet go (or, counting, how many there are).
+    struct Cursor {
+        std::uint32_t node = 0, leaf = 0, packet = 0;
+    };
+    /// A subtree made by one task: binary node `bvh2`, the child `slot` of top node `parent`.
+    struct Task {
+        std::uint32_t bvh2, parent;
+        int slot;
+    };
+    /// Wide levels made before the tasks: up to 8^2 = 64 subtrees, enough to balance the
+    /// threads of one machine.
+    static constexpr int kTopLevels = 2;
 
-    NodeRef make_leaf(const Bvh2Node& n) {
-        const std::uint32_t first = next_packet_;
-        const std::uint32_t count = (n.count + 3) / 4;
-        if (first + count > NodeRef::kMaxFirstPacket)
-            throw std::length_error("BVH: too many triangles for the node encoding");
-        next_packet_ += count;
-        leaves_.push_back({first, n.first, n.count});
-        return NodeRef::leaf(first, count);
-    }
+    /// Top: the first kTopLevels levels, into top_nodes and top_leaves, queuing the inner
+    /// children below as tasks (their references are set when they are made). Count: only
+    /// advances `at`. Write: into out_'s nodes and leaves_ at `at`.
+    enum class Mode { Top, Count, Write };
 
-    void fill_leaf(const Leaf& leaf) {
-        for (std::uint32_t k = 0; k < (leaf.count + 3) / 4; ++k) {
-            TriPacket4& pk = out_->packets[leaf.first_packet + k];
-            for (int lane = 0; lane < 4; ++lane) {
-                const std::uint32_t i = 4 * k + static_cast<std::uint32_t>(lane);
-                if (i < leaf.count)
-                    set_packet_lane(pk, lane, b_.ids[leaf.first_ref + i], mesh_);
-                else
-                    clear_packet_lane(pk, lane);
-            }
+    template <Mode M>
+    NodeRef make(std::uint32_t bvh2_index, Cursor& at, std::vector<Bvh8Node>* top_nodes,
+                 std::vector<Leaf>* top_leaves, int level) {
+        const Bvh2Node& n = b_.nodes[bvh2_index];
+        if (n.is_leaf()) {
+            const std::uint32_t count = (n.count + 3) / 4;
+            const NodeRef ref = NodeRef::leaf(at.packet, count);
+            if constexpr (M == Mode::Top)
+                top_leaves->push_back({at.packet, n.first, n.count});
+            else if constexpr (M == Mode::Write)
+                leaves_[at.leaf] = {at.packet, n.first, n.count};
+            at.packet += count;
+            ++at.leaf;
+            return ref;
         }
-    }
-
-    NodeRef make_inner(std::uint32_t bvh2_index) {
         // Open the largest inner child until all slots are used or only leaves remain.
-        std::uint32_t kids[8] = {b_.nodes[bvh2_index].first, b_.nodes[bvh2_index].first + 1};
+        std::uint32_t kids[8] = {n.first, n.first + 1};
         int count = 2;
         while (count < max_children_) {
             int best = -1;
@@ -111,33 +150,61 @@ private:
             kids[best] = opened.first;
             kids[count++] = opened.first + 1;
         }
-        const std::uint32_t index = static_cast<std::uint32_t>(out_->nodes.size());
-        out_->nodes.emplace_back();
-        Bvh8Node node;
-        for (int i = 0; i < 8; ++i) {
-            node.lo(0, i) = node.lo(1, i) = node.lo(2, i) = std::numeric_limits<float>::infinity();
-            node.hi(0, i) = node.hi(1, i) = node.hi(2, i) = -std::numeric_limits<float>::infinity();
-            node.child[i] = NodeRef{};
+        const std::uint32_t index = at.node++;
+        if constexpr (M == Mode::Count) {
+            for (int i = 0; i < count; ++i)
+                make<M>(kids[i], at, nullptr, nullptr, level + 1);
+            return NodeRef::inner(index);
+        } else {
+            Bvh8Node node;
+            for (int i = 0; i < 8; ++i) {
+                node.lo(0, i) = node.lo(1, i) = node.lo(2, i) =
+                    std::numeric_limits<float>::infinity();
+                node.hi(0, i) = node.hi(1, i) = node.hi(2, i) =
+                    -std::numeric_limits<float>::infinity();
+                node.child[i] = NodeRef{};
+            }
+            if constexpr (M == Mode::Top)
+                top_nodes->emplace_back();
+            for (int i = 0; i < count; ++i) {
+                const Bvh2Node& c = b_.nodes[kids[i]];
+                node.lo(0, i) = c.lo[0];
+                node.lo(1, i) = c.lo[1];
+                node.lo(2, i) = c.lo[2];
+                node.hi(0, i) = c.hi[0];
+                node.hi(1, i) = c.hi[1];
+                node.hi(2, i) = c.hi[2];
+                if (M == Mode::Top && !c.is_leaf() && level + 1 >= kTopLevels)
+                    tasks_.push_back({kids[i], index, i}); // made later, into this slot
+                else
+                    node.child[i] = make<M>(kids[i], at, top_nodes, top_leaves, level + 1);
+            }
+            if constexpr (M == Mode::Top)
+                (*top_nodes)[index] = node;
+            else
+                out_->nodes[index] = node;
+            return NodeRef::inner(index);
         }
-        for (int i = 0; i < count; ++i) {
-            const Bvh2Node& c = b_.nodes[kids[i]];
-            node.lo(0, i) = c.lo[0];
-            node.lo(1, i) = c.lo[1];
-            node.lo(2, i) = c.lo[2];
-            node.hi(0, i) = c.hi[0];
-            node.hi(1, i) = c.hi[1];
-            node.hi(2, i) = c.hi[2];
-            node.child[i] = c.is_leaf() ? make_leaf(c) : make_inner(kids[i]);
+    }
+
+    void fill_leaf(const Leaf& leaf) {
+        for (std::uint32_t k = 0; k < (leaf.count + 3) / 4; ++k) {
+            TriPacket4& pk = out_->packets[leaf.first_packet + k];
+            for (int lane = 0; lane < 4; ++lane) {
+                const std::uint32_t i = 4 * k + static_cast<std::uint32_t>(lane);
+                if (i < leaf.count)
+                    set_packet_lane(pk, lane, b_.ids[leaf.first_ref + i], mesh_);
+                else
+                    clear_packet_lane(pk, lane);
+            }
         }
-        out_->nodes[index] = node;
-        return NodeRef::inner(index);
     }
 
     Bvh2& b_;
     const TriangleMesh& mesh_;
     const int max_children_;
     WideBvh* out_ = nullptr;
-    std::uint32_t next_packet_ = 0;
+    std::vector<Task> tasks_;
     LargeVector<Leaf> leaves_;
 };
 

@@ -20,8 +20,10 @@ struct WideBvh {
 
 /// Collapses `bvh2` into 8-wide nodes, greedily opening the
 /// child with the largest surface area until `max_children` (clamped to 2..8) slots are used. Nodes
-/// are numbered in depth-first pre-order (a parent before its children), so the layout depends only
-/// on the tree. Consumes `bvh2`: its nodes are freed before the packets are allocated.
+/// are numbered in depth-first pre-order (a parent before its children) within the top two wide
+/// levels and within each subtree below them, the subtrees in order after the top; so the layout
+/// depends only on the tree, not on the threads that made it. Consumes `bvh2`: its nodes are freed
+/// before the packets are allocated.
 WideBvh collapse_to_bvh8(Bvh2&& bvh2, const TriangleMesh& mesh, std::size_t max_children = 8);
 
 /// Fills lane `lane` of a packet with triangle `prim` of `mesh`.
