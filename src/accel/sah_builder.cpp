@@ -8,6 +8,7 @@
 #include <tritrace/core/assert.h>
 
 #include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 
@@ -21,6 +22,7 @@
 #endif
 #include <atomic>
 #include <mutex>
+#include <vector>
 
 namespace tritrace::detail {
 
@@ -29,6 +31,10 @@ namespace {
 constexpr int kMaxBins = 64;
 constexpr std::size_t kParallelRecursion = 4096;  // smaller subtrees are built by one task
 constexpr std::size_t kParallelBinning = 1 << 16; // larger nodes are binned by several tasks
+// Larger nodes are partitioned by several tasks, in this many blocks (a fixed number, so the
+// result does not depend on the threads).
+constexpr std::size_t kParallelPartition = 1 << 18;
+constexpr std::size_t kPartitionBlocks = 16;
 // Medium and fast builds choose the splits of nodes of kSampleMinRefs+ references from every
 // kSampleStride-th one: a sample of a thousand or more chooses planes as good as the whole
 // (SAH cost of the benchmark scenes' trees within 0.1%, some lower) and binning, the builder's
@@ -469,9 +475,10 @@ public:
         } else {
             std::size_t mid = b;
             if (split.axis >= 0)
-                mid = stride > 1
-                          ? partition_with_boxes(b, e, split, binner, lcbox, rcbox, lbox, rbox)
-                          : partition(b, e, split, binner, lcbox, rcbox);
+                mid = stride == 1 ? partition(b, e, split, binner, lcbox, rcbox)
+                      : n >= kParallelPartition
+                          ? parallel_partition(b, e, split, binner, lcbox, rcbox, lbox, rbox)
+                          : partition_with_boxes(b, e, split, binner, lcbox, rcbox, lbox, rbox);
             if (mid == b || mid == e) {
                 // All centroids in one place (coincident triangles) or past the depth cap: halve.
                 mid = b + n / 2;
@@ -991,6 +998,88 @@ public:
         }
 #endif
         return i;
+    }
+
+    /// partition_with_boxes for the largest nodes (a serial pass over the root's references
+    /// took 11 ms of a 2M-triangle build while the other threads waited): each of
+    /// kPartitionBlocks blocks is partitioned by a task, then the right runs that lie before the
+    /// split point and the left runs after it swap places, also in parallel. The same two sets
+    /// and boxes as the serial partition; the order within each side differs, and depends only
+    /// on the references.
+    std::size_t parallel_partition(std::size_t b, std::size_t e, const Split& s,
+                                   const Binner& binner, Box4& lcbox, Box4& rcbox, Box4& lbox,
+                                   Box4& rbox) {
+        struct Piece {
+            std::size_t begin, mid, end;
+            Box4 lc, rc, lb, rb;
+        };
+        Piece blocks[kPartitionBlocks];
+        const std::size_t n = e - b;
+        tbb::parallel_for(std::size_t(0), kPartitionBlocks, [&](std::size_t k) {
+            Piece& blk = blocks[k];
+            blk.begin = b + n * k / kPartitionBlocks;
+            blk.end = b + n * (k + 1) / kPartitionBlocks;
+            blk.lc = blk.rc = Box4::empty();
+            blk.mid =
+                partition_with_boxes(blk.begin, blk.end, s, binner, blk.lc, blk.rc, blk.lb, blk.rb);
+        });
+        lbox = rbox = Box4::empty();
+        std::size_t m = b;
+        for (const Piece& blk : blocks) {
+            lcbox.extend(blk.lc);
+            rcbox.extend(blk.rc);
+            lbox.extend(blk.lb);
+            rbox.extend(blk.rb);
+            m += blk.mid - blk.begin;
+        }
+        // Runs [from, to) in order: right references before m, left ones after it. Both lists
+        // hold the same number of references; the k-th of one swaps with the k-th of the other.
+        struct Run {
+            std::size_t from, to;
+        };
+        std::vector<Run> rights, lefts;
+        for (const Piece& blk : blocks) {
+            if (blk.mid < m)
+                rights.push_back({blk.mid, std::min(blk.end, m)});
+            if (blk.end > m)
+                lefts.push_back({std::max(blk.begin, m), blk.mid > m ? blk.mid : m});
+        }
+        auto drop_empty = [](std::vector<Run>& runs) {
+            runs.erase(std::remove_if(runs.begin(), runs.end(),
+                                      [](const Run& r) { return r.from >= r.to; }),
+                       runs.end());
+        };
+        drop_empty(rights);
+        drop_empty(lefts);
+        std::size_t misplaced = 0;
+        for (const Run& r : rights)
+            misplaced += r.to - r.from;
+        // Position `k` of a run list, as (run index, offset into it).
+        auto locate = [](const std::vector<Run>& runs, std::size_t k) {
+            std::size_t i = 0;
+            while (k >= runs[i].to - runs[i].from) {
+                k -= runs[i].to - runs[i].from;
+                ++i;
+            }
+            return std::pair{i, runs[i].from + k};
+        };
+        constexpr std::size_t kSwapChunk = 1 << 14;
+        PrimRef* refs = refs_.data();
+        tbb::parallel_for(std::size_t(0), (misplaced + kSwapChunk - 1) / kSwapChunk,
+                          [&](std::size_t c) {
+                              std::size_t k = c * kSwapChunk;
+                              const std::size_t end = std::min(misplaced, k + kSwapChunk);
+                              auto [ri, rp] = locate(rights, k);
+                              auto [li, lp] = locate(lefts, k);
+                              for (; k < end; ++k) {
+                                  if (rp == rights[ri].to)
+                                      rp = rights[++ri].from;
+                                  if (lp == lefts[li].to)
+                                      lp = lefts[++li].from;
+                                  std::swap(refs[rp++], refs[lp++]);
+                              }
+                          });
+        return m;
     }
 
     void report(std::size_t placed) {

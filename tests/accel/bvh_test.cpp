@@ -273,12 +273,15 @@ TEST(Bvh, NarrowNodesKeepTheirLimitAndGiveTheOracleHitsOnEveryPath) {
     }
 }
 
-// Large enough (over 2^16 triangles) for the parallel binning and the sampled binning of
-// large nodes: the tree must not depend on the thread count or on the binning code (AVX2 or
-// portable), every leaf box must hold its triangles, and the hits must be the oracle's.
+// Large enough for the parallel binning (over 2^16 triangles), the parallel partition of the
+// root (over 2^18) and the sampled binning of large nodes: the tree must not depend on the
+// thread count or on the binning code (AVX2 or portable), every leaf box must hold its
+// triangles, and the hits must be the oracle's.
 TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
-    TriangleMesh mesh = test::make_random_triangles(7, 40000);
+    TriangleMesh mesh = test::make_random_triangles(7, 120000);
     test::append_mesh(mesh, test::make_icosphere(6), 0.5f); // 81920 small, even triangles
+    test::append_mesh(mesh, test::make_icosphere(6), 0.8f); // 81920 more: 283,840 in all
+    ASSERT_GT(mesh.triangle_count(), std::size_t(1) << 18);
     auto build = [&](unsigned threads, bool simd) {
         BvhBuildConfig cfg;
         cfg.simd = simd;
