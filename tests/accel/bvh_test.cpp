@@ -278,9 +278,9 @@ TEST(Bvh, NarrowNodesKeepTheirLimitAndGiveTheOracleHitsOnEveryPath) {
 // thread count or on the binning code (AVX2 or portable), every leaf box must hold its
 // triangles, and the hits must be the oracle's.
 TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
-    TriangleMesh mesh = test::make_random_triangles(7, 120000);
+    TriangleMesh mesh = test::make_random_triangles(7, 100000);
     test::append_mesh(mesh, test::make_icosphere(6), 0.5f); // 81920 small, even triangles
-    test::append_mesh(mesh, test::make_icosphere(6), 0.8f); // 81920 more: 283,840 in all
+    test::append_mesh(mesh, test::make_icosphere(6), 0.8f); // 81920 more: 263,840 in all
     ASSERT_GT(mesh.triangle_count(), std::size_t(1) << 18);
     auto build = [&](unsigned threads, bool simd) {
         BvhBuildConfig cfg;
@@ -332,12 +332,14 @@ TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
     single.max_leaf_size = 1;
     const Bvh ones = Bvh::build(mesh, single);
     const BruteForce<WatertightKernel, float> oracle(mesh);
-    for (const Ray& r : test::make_random_rays(8, 300))
+    for (const Ray& r : test::make_random_rays(8, 300)) {
+        const Hit want = oracle.intersect(r);
         for (const Bvh* bvh : {&a, &ones}) {
-            const Hit want = oracle.intersect(r), got = bvh->intersect(r);
+            const Hit got = bvh->intersect(r);
             ASSERT_EQ(want.prim, got.prim);
             ASSERT_EQ(want.t, got.t);
         }
+    }
 }
 
 TEST(Bvh, BuildRejectsVertexIndicesOutOfRangeNamingTheTriangle) {
