@@ -332,7 +332,7 @@ TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
     single.max_leaf_size = 1;
     const Bvh ones = Bvh::build(mesh, single);
     const BruteForce<WatertightKernel, float> oracle(mesh);
-    for (const Ray& r : test::make_random_rays(8, 300)) {
+    for (const Ray& r : test::make_random_rays(8, 100)) { // the oracle: 264K tests a ray
         const Hit want = oracle.intersect(r);
         for (const Bvh* bvh : {&a, &ones}) {
             const Hit got = bvh->intersect(r);
