@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <bit>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -1018,6 +1019,44 @@ TEST(Bvh, RefitRebuildsWhenATriangleLeftOutCanBeHit) {
             }
         }
     }
+}
+
+// Saved BVH files store hash_bytes values (the mesh's and the payload's): changing the function
+// would turn every saved file into a "damaged" or "another mesh" one, so the values are pinned
+// (on little-endian machines, where the words read are these). Every bit of the input counts,
+// the tail bytes too.
+TEST(Bvh, FileHashesArePinnedAndSeeEveryBit) {
+    std::uint8_t buf[100];
+    for (int i = 0; i < 100; ++i)
+        buf[i] = static_cast<std::uint8_t>(i * 7 + 3);
+    TriangleMesh mesh;
+    mesh.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+    if constexpr (std::endian::native == std::endian::little) {
+        EXPECT_EQ(hash_bytes(buf, sizeof buf), 0xa94b1317ce5bc846ull);
+        EXPECT_EQ(Bvh::mesh_hash(mesh), 0x0de083d442f152f2ull);
+    }
+    const std::uint64_t h = hash_bytes(buf, sizeof buf);
+    std::set<std::uint64_t> seen{h};
+    for (std::size_t bit = 0; bit < 8 * sizeof buf; ++bit) {
+        buf[bit / 8] ^= static_cast<std::uint8_t>(1u << (bit % 8));
+        seen.insert(hash_bytes(buf, sizeof buf));
+        buf[bit / 8] ^= static_cast<std::uint8_t>(1u << (bit % 8));
+    }
+    EXPECT_EQ(seen.size(), 1 + 8 * sizeof buf) << "two single-bit flips gave one hash";
+    // Two flips in words 0 and 4, which share a lane: a plain FNV step (xor, multiply) carries a
+    // difference only upwards, so there such pairs cancelled or collided.
+    for (int a = 0; a < 64; ++a)
+        for (int b = 0; b < 64; ++b) {
+            buf[a / 8] ^= static_cast<std::uint8_t>(1u << (a % 8));
+            buf[32 + b / 8] ^= static_cast<std::uint8_t>(1u << (b % 8));
+            seen.insert(hash_bytes(buf, sizeof buf));
+            buf[a / 8] ^= static_cast<std::uint8_t>(1u << (a % 8));
+            buf[32 + b / 8] ^= static_cast<std::uint8_t>(1u << (b % 8));
+        }
+    EXPECT_EQ(seen.size(), 1 + 8 * sizeof buf + 64 * 64) << "two-bit flips in one lane collided";
+    for (std::size_t n = 0; n < sizeof buf; ++n) // every length differs from the next
+        EXPECT_NE(hash_bytes(buf, n), hash_bytes(buf, n + 1)) << n;
 }
 
 TEST(Bvh, SaveAndLoadRoundTripAndRejectOtherMeshes) {
