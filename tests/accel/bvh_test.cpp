@@ -66,6 +66,37 @@ void expect_same_hit(const Hit& got, const Hit& want, std::size_t ray) {
     }
 }
 
+/// Every SIMD path of `bvh` against the oracle's hits `want`: single rays, closest-hit and
+/// any-hit batches, and occluded(). With `skip_infinite`, rays whose oracle hit has t = +inf
+/// (t overflowed: which of the hits there is nearest is moot) are left out.
+void expect_every_path_matches(Bvh& bvh, const std::vector<Ray>& rays, const std::vector<Hit>& want,
+                               bool skip_infinite = false) {
+    for (SimdPath p : supported_paths()) {
+        SCOPED_TRACE(to_string(p));
+        bvh.set_simd_path(p);
+        std::vector<Hit> closest(rays.size()), any(rays.size());
+        bvh.intersect(rays, closest, Query::Closest);
+        bvh.intersect(rays, any, Query::AnyHit);
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            if (skip_infinite && want[i].found() && !std::isfinite(want[i].t))
+                continue;
+            expect_same_hit(bvh.intersect(rays[i]), want[i], i);
+            expect_same_hit(closest[i], want[i], i);
+            EXPECT_EQ(bvh.occluded(rays[i]), want[i].found()) << "ray " << i;
+            EXPECT_EQ(any[i].found(), want[i].found()) << "ray " << i;
+        }
+    }
+}
+
+/// The oracle's hits for `rays`.
+template <class Oracle>
+std::vector<Hit> oracle_hits(const Oracle& oracle, const std::vector<Ray>& rays) {
+    std::vector<Hit> want(rays.size());
+    for (std::size_t i = 0; i < rays.size(); ++i)
+        want[i] = oracle.intersect(rays[i]);
+    return want;
+}
+
 TEST(Bvh, BitIdenticalToBruteForceOnEveryPath) {
     for (int kind = 0; kind < 4; ++kind)
         for (std::uint64_t seed = 1; seed <= 3; ++seed) {
@@ -224,6 +255,7 @@ TEST(Bvh, NarrowNodesKeepTheirLimitAndGiveTheOracleHitsOnEveryPath) {
             r.dir = Vec3{0.01f * l - 0.08f, 0.005f * l, -1.0f};
             rays.push_back(r);
         }
+    const std::vector<Hit> want = oracle_hits(oracle, rays);
     for (std::size_t width : {2, 3, 4}) {
         SCOPED_TRACE("max_children " + std::to_string(width));
         BvhBuildConfig cfg;
@@ -241,19 +273,7 @@ TEST(Bvh, NarrowNodesKeepTheirLimitAndGiveTheOracleHitsOnEveryPath) {
             full += used == static_cast<int>(width);
         }
         EXPECT_GT(full, bvh.nodes().size() / 2) << "most nodes use every slot they may";
-        for (SimdPath path : supported_paths()) {
-            SCOPED_TRACE(to_string(path));
-            bvh.set_simd_path(path);
-            std::vector<Hit> closest(rays.size()), any(rays.size());
-            bvh.intersect(rays, closest, Query::Closest);
-            bvh.intersect(rays, any, Query::AnyHit);
-            for (std::size_t i = 0; i < rays.size(); ++i) {
-                const Hit want = oracle.intersect(rays[i]);
-                expect_same_hit(bvh.intersect(rays[i]), want, i);
-                expect_same_hit(closest[i], want, i);
-                EXPECT_EQ(any[i].found(), want.found()) << "ray " << i;
-            }
-        }
+        expect_every_path_matches(bvh, rays, want);
         // Narrow trees save, load and refit like full ones.
         const std::string dir = TT_BINARY_DIR "/bvh_narrow_test";
         std::filesystem::create_directories(dir);
@@ -631,21 +651,7 @@ TEST(Bvh, ShortDirectionsGiveTheOracleHits) {
         found += want[i].found() && std::isfinite(want[i].t);
     }
     EXPECT_GT(found, rays.size() / 2);
-    for (SimdPath p : supported_paths()) {
-        bvh.set_simd_path(p);
-        std::vector<Hit> closest(rays.size()), any(rays.size());
-        bvh.intersect(rays, closest, Query::Closest);
-        bvh.intersect(rays, any, Query::AnyHit);
-        for (std::size_t i = 0; i < rays.size(); ++i) {
-            if (want[i].found() && !std::isfinite(want[i].t))
-                continue; // t overflows: which of the hits at +inf is nearest is moot
-            SCOPED_TRACE(std::string(to_string(p)) + " ray " + std::to_string(i));
-            expect_same_hit(bvh.intersect(rays[i]), want[i], i);
-            expect_same_hit(closest[i], want[i], i);
-            EXPECT_EQ(bvh.occluded(rays[i]), want[i].found());
-            EXPECT_EQ(any[i].found(), want[i].found());
-        }
-    }
+    expect_every_path_matches(bvh, rays, want, true);
 }
 
 TEST(Bvh, OverflowingEdgeFunctionsMissInsteadOfHittingAtZero) {
@@ -805,21 +811,9 @@ TEST(Bvh, SweepOfSceneOriginAndDirectionScalesAgreesWithTheOracle) {
         }
         // (at 1e20 most triangles are beyond the edge functions' range: misses, documented)
         EXPECT_GT(found, cfg.scale > 1e18f ? std::size_t{10} : rays.size() / 10) << cfg.scale;
-        for (SimdPath p : supported_paths()) {
-            bvh.set_simd_path(p);
-            std::vector<Hit> closest(rays.size()), any(rays.size());
-            bvh.intersect(rays, closest);
-            bvh.intersect(rays, any, Query::AnyHit);
-            for (std::size_t i = 0; i < rays.size(); ++i) {
-                if (want[i].found() && !std::isfinite(want[i].t))
-                    continue;
-                SCOPED_TRACE(std::string(to_string(p)) + " scale " + std::to_string(cfg.scale) +
-                             " offset " + std::to_string(cfg.offset));
-                expect_same_hit(bvh.intersect(rays[i]), want[i], i);
-                expect_same_hit(closest[i], want[i], i);
-                ASSERT_EQ(any[i].found(), want[i].found()) << i;
-            }
-        }
+        SCOPED_TRACE("scale " + std::to_string(cfg.scale) + " offset " +
+                     std::to_string(cfg.offset));
+        expect_every_path_matches(bvh, rays, want, true);
     }
 }
 
@@ -990,7 +984,7 @@ TEST(Bvh, RefitRebuildsWhenATriangleLeftOutCanBeHit) {
             const auto& t = moved.triangles[i];
             moved.vertices[t[1]] = moved.vertices[t[0]];
         }
-        const BruteForce<WatertightKernel, float> oracle(moved);
+        const std::vector<Hit> want = oracle_hits(BruteForce<WatertightKernel, float>(moved), rays);
         for (bool via_file : {false, true}) {
             Bvh bvh = built;
             if (via_file) { // a loaded BVH does not know what its build left out
@@ -1005,18 +999,7 @@ TEST(Bvh, RefitRebuildsWhenATriangleLeftOutCanBeHit) {
             EXPECT_EQ(bvh.simd_path(), SimdPath::Scalar) << "the rebuild keeps the chosen path";
             // Refitting the same mesh again keeps the new tree.
             EXPECT_EQ(bvh.refit(moved), Bvh::RefitResult::Refitted);
-            for (SimdPath path : supported_paths()) {
-                bvh.set_simd_path(path);
-                std::vector<Hit> closest(rays.size()), any(rays.size());
-                bvh.intersect(rays, closest);
-                bvh.intersect(rays, any, Query::AnyHit);
-                for (std::size_t i = 0; i < rays.size(); ++i) {
-                    const Hit want = oracle.intersect(rays[i]);
-                    expect_same_hit(bvh.intersect(rays[i]), want, i);
-                    expect_same_hit(closest[i], want, i);
-                    EXPECT_EQ(any[i].found(), want.found()) << "ray " << i;
-                }
-            }
+            expect_every_path_matches(bvh, rays, want);
         }
     }
 }
