@@ -26,3 +26,20 @@ if(embree_FOUND)
 else()
   message(STATUS "Embree 3 not found: bench/compare_embree is not built (apt-get install libembree-dev)")
 endif()
+# Two builds of the library in one process, taking turns (bench/ab.sh): the shim as this tree's
+# shared object, and the driver that loads two of them. Each shim keeps the library's symbols
+# to itself (-Bsymbolic, --exclude-libs), so two revisions cannot call into each other.
+add_library(tritrace_ab MODULE ab_shim.cpp)
+target_link_libraries(tritrace_ab PRIVATE tritrace tritrace_warnings)
+target_link_options(tritrace_ab PRIVATE -Wl,-Bsymbolic -Wl,--exclude-libs,ALL)
+add_executable(ab_driver ab_driver.cpp)
+target_link_libraries(ab_driver PRIVATE CLI11::CLI11 fmt::fmt ${CMAKE_DL_LIBS} tritrace_flags
+                      tritrace_warnings)
+if(TT_BUILD_TESTS)
+  # The same build twice on the bundled example: the driver runs, and one build agrees with
+  # itself (exit 3 if the hits differed).
+  add_test(NAME bench_ab_same_build
+           COMMAND ab_driver --rounds 1 --width 64 $<TARGET_FILE:tritrace_ab>
+                   $<TARGET_FILE:tritrace_ab> ${PROJECT_SOURCE_DIR}/examples/bunny.obj)
+  set_tests_properties(bench_ab_same_build PROPERTIES LABELS bench)
+endif()

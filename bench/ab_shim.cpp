@@ -1,0 +1,129 @@
+// SPDX-License-Identifier: MIT
+// The library side of bench/ab.sh: built into a shared object once per revision of tritrace,
+// against that revision's headers and libraries, so that ab_driver can load two revisions into
+// one process and time them in turn. The C interface below is all the driver sees; it is the
+// only part that must stay stable across revisions.
+#include <tritrace/accel/bvh.h>
+#include <tritrace/core/parallel.h>
+#include <tritrace/io/mesh_io.h>
+#include <tritrace/render/ray_sets.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <vector>
+
+using namespace tritrace;
+
+namespace {
+
+struct Bench {
+    std::unique_ptr<Bvh> bvh;
+    std::vector<Ray> sets[3]; // primary, diffuse, shadow
+    std::vector<Hit> hits;
+    double build_ms = 0;
+};
+
+/// The same ray sets as bench/compare_embree: a width x width camera framing the bounds, one
+/// cosine-weighted bounce per primary hit, a shadow ray per primary hit.
+Bench* load(const char* path, int width) {
+    auto b = std::make_unique<Bench>();
+    Expected<TriangleMesh> mesh = load_mesh(path);
+    if (!mesh)
+        throw std::runtime_error(mesh.error().to_string());
+    const auto t0 = std::chrono::steady_clock::now();
+    b->bvh = std::make_unique<Bvh>(Bvh::build(*mesh, {}));
+    b->build_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const Scene scene(*mesh);
+    const Camera camera(Camera::frame(mesh->bounds(), width, width));
+    b->sets[0] = make_primary_rays(camera);
+    b->sets[1] = make_secondary_rays(scene, b->sets[0], RaySetKind::Diffuse);
+    b->sets[2] = make_secondary_rays(scene, b->sets[0], RaySetKind::Shadow);
+    return b.release();
+}
+
+/// FNV-style fold of every hit's bits, so that the driver can tell whether two revisions
+/// answer alike.
+std::uint64_t digest(std::span<const Hit> hits) {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    for (const Hit& hit : hits) {
+        std::uint32_t w[4];
+        static_assert(sizeof(Hit) >= sizeof(w));
+        std::memcpy(&w[0], &hit.t, 4);
+        std::memcpy(&w[1], &hit.u, 4);
+        std::memcpy(&w[2], &hit.v, 4);
+        w[3] = hit.prim;
+        for (std::uint32_t x : w)
+            h = (h ^ x) * 0x100000001b3ull;
+    }
+    return h;
+}
+
+} // namespace
+
+extern "C" {
+
+/// Loads a scene, builds its BVH and makes the three ray sets; null (and a message on stderr)
+/// on failure.
+__attribute__((visibility("default"))) void* tt_ab_load(const char* path, int width,
+                                                        double* build_ms) {
+    try {
+        Bench* b = load(path, width);
+        *build_ms = b->build_ms;
+        return b;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "tt_ab_load: %s: %s\n", path, e.what());
+        return nullptr;
+    }
+}
+
+__attribute__((visibility("default"))) void tt_ab_free(void* bench) {
+    delete static_cast<Bench*>(bench);
+}
+
+/// Rays in set `set` (0 primary, 1 diffuse, 2 shadow).
+__attribute__((visibility("default"))) std::size_t tt_ab_rays(void* bench, int set) {
+    return static_cast<Bench*>(bench)->sets[set].size();
+}
+
+/// Traces every `stride`-th ray of set `set` once (shadow rays as any-hit queries, the others
+/// closest-hit), one call per ray (batch = 0) or through the batch API in chunks of 1024
+/// (batch = 1), on `threads` threads; returns the seconds taken and the digest of the hits.
+__attribute__((visibility("default"))) double tt_ab_trace(void* bench, int set, int batch,
+                                                          unsigned threads, std::size_t stride,
+                                                          std::uint64_t* hit_digest) {
+    Bench& b = *static_cast<Bench*>(bench);
+    const Query q = set == 2 ? Query::AnyHit : Query::Closest;
+    std::vector<Ray> picked;
+    std::span<const Ray> rays(b.sets[set]);
+    if (stride > 1) {
+        for (std::size_t i = 0; i < rays.size(); i += stride)
+            picked.push_back(rays[i]);
+        rays = picked;
+    }
+    b.hits.assign(rays.size(), Hit{});
+    std::span<Hit> hits(b.hits);
+    double seconds = 0;
+    with_thread_limit(threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        parallel_for(rays.size(), 1024, [&](std::size_t lo, std::size_t hi) {
+            if (batch) {
+                b.bvh->intersect(rays.subspan(lo, hi - lo), hits.subspan(lo, hi - lo), q);
+            } else {
+                for (std::size_t i = lo; i < hi; ++i)
+                    hits[i] = b.bvh->intersect(rays[i], q);
+            }
+        });
+        seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    });
+    *hit_digest = digest(hits);
+    return seconds;
+}
+
+} // extern "C"
