@@ -259,7 +259,7 @@ Hit walk(const typename Boxes::Node* nodes, const Leaves& leaves, NodeRef root, 
             if (leaves.template test<AnyHit, Count>(NodeRef{ref}, s, best_t, hit, counts))
                 return hit;
         } else {
-            const auto& node = nodes[ref];
+            const auto& node = nodes[NodeRef{ref}.node()]; // (the same division for every width)
             if constexpr (Count)
                 ++counts->nodes;
             float dist[Boxes::kWidth];

@@ -16,7 +16,7 @@ namespace {
 constexpr char kMagic[8] = {'T', 'T', 'B', 'V', 'H', '8', 'W', '4'};
 // 2 (2026-12-20): the payload's hash. Version 1 files are refused ("rebuild it"); --bvh-cache
 // rebuilds them.
-constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kVersion = 3;
 constexpr std::uint32_t kLittle = 0x01020304u; // stored natively: reads back the same only on a
                                                // machine of the same byte order
 
@@ -112,9 +112,11 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
             return true;
         if (r.is_leaf())
             return std::uint64_t(r.first_packet()) + r.packet_count() <= h.packet_count;
-        return r.node() < h.node_count && r.node() > parent; // children after parents: no cycles
+        // A whole node's offset (NodeRef::inner), after its parent: no cycles.
+        return r.bits % NodeRef::kNodeScale == 0 && r.node() < h.node_count && r.node() > parent;
     };
-    if (!(out.root_.empty() || out.root_.is_leaf() || out.root_.node() < h.node_count) ||
+    if (!(out.root_.empty() || out.root_.is_leaf() ||
+          (out.root_.bits % NodeRef::kNodeScale == 0 && out.root_.node() < h.node_count)) ||
         (out.root_.is_leaf() && !valid_ref(out.root_, 0)))
         return Error{path, 0, 0, "BVH file has a bad root"};
     // An empty slot needs the empty box (lo = +inf, hi = -inf, as the builder writes it), which

@@ -66,7 +66,7 @@ public:
             base[t].packet += base[t - 1].packet;
         }
         const Cursor total = base.back();
-        if (total.packet > NodeRef::kMaxFirstPacket)
+        if (total.packet > NodeRef::kMaxFirstPacket || total.node > NodeRef::kMaxNodes)
             throw std::length_error("BVH: too many triangles for the node encoding");
         // Fresh pages are a large part of the build time (in a VM, up to 5 ms per 2 MiB page
         // on first touch): the arrays are sized once, in huge pages. (The nodes' constructors

@@ -22,6 +22,13 @@ struct BvhView {
     float radius;    ///< half the root box's diagonal
 };
 
+/// The node an inner reference's bits point at (NodeRef::inner).
+inline const Bvh8Node& node_at(const BvhView& bvh, std::uint32_t ref) {
+    static_assert(sizeof(Bvh8Node) == 8 * NodeRef::kNodeScale);
+    return *reinterpret_cast<const Bvh8Node*>(reinterpret_cast<const char*>(bvh.nodes) +
+                                              std::size_t(ref) * 8);
+}
+
 // kShortDirection: bvh_node.h.
 
 using TraverseFn = void (*)(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,

@@ -770,7 +770,7 @@ void trace_hull16(const BvhView& bvh, const Group16& G, const RayHull& H, Best16
             if (group_leaf<false>(bvh, ref, G, active, best))
                 far = lane_max(best.t, active);
         } else {
-            const Bvh8Node& node = bvh.nodes[ref];
+            const Bvh8Node& node = node_at(bvh, ref);
             float dist[8];
             unsigned m = hull_node(node, H, G, far, dist);
             if (m) {
@@ -868,7 +868,7 @@ void trace_packet16(const BvhView& bvh, const Ray* rays, const Group16& G, Best1
             // distances: each box against all 16 lanes, or (at most kFewLanes live) each live
             // lane against the eight boxes, whose entries then keep the nearest lane's distance
             // for all (a lower bound, so the pop test stays conservative).
-            const Bvh8Node& node = bvh.nodes[ref];
+            const Bvh8Node& node = node_at(bvh, ref);
             GroupEntry kids[8];
             __m512 kid_near[8];
             int nk = 0;

@@ -144,7 +144,7 @@ struct WorkCounts {
 inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
     const char* p = (ref & kLeafBit)
                         ? reinterpret_cast<const char*>(bvh.packets + (ref & ((1u << 27) - 1)))
-                        : reinterpret_cast<const char*>(bvh.nodes + ref);
+                        : reinterpret_cast<const char*>(&node_at(bvh, ref));
     __builtin_prefetch(p);
     __builtin_prefetch(p + 64);
     __builtin_prefetch(p + 128);
@@ -273,7 +273,7 @@ struct Walker {
             }
             return pop<AnyHit>();
         }
-        const Bvh8Node& node = bvh.nodes[ref];
+        const Bvh8Node& node = node_at(bvh, ref);
         if constexpr (Count)
             ++counts->nodes;
         float dist[8];

@@ -494,7 +494,7 @@ inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_ma
         if (ref & kLeafBit) {
             packet8_leaf(bvh, ref, P, mask, bt, out_u, out_v, out_prim, best);
         } else {
-            const Bvh8Node& node = bvh.nodes[ref];
+            const Bvh8Node& node = node_at(bvh, ref);
             PacketEntry kids[8];
             int nk = 0;
             for (int c = 0; c < 8; ++c) {
@@ -664,7 +664,7 @@ inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
             packet8_leaf(bvh, ref, P, 0xFF, bt, out_u, out_v, out_prim, best);
             far = lane_max8(best);
         } else {
-            const Bvh8Node& node = bvh.nodes[ref];
+            const Bvh8Node& node = node_at(bvh, ref);
             float dist[8];
             unsigned m = hull_node_with(node, H, P.near_off, far, dist, to_mask);
             if (m) {
@@ -883,7 +883,7 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
                 continue;
             // Descend without the stack while some child is entered.
             while (!(ref & kLeafBit)) {
-                const Bvh8Node& node = bvh.nodes[ref];
+                const Bvh8Node& node = node_at(bvh, ref);
                 alignas(32) std::uint32_t child_rays[8];
                 alignas(32) float child_dist[8];
                 __m256 dist;

@@ -1079,10 +1079,14 @@ TEST(Bvh, SaveAndLoadRoundTripAndRejectOtherMeshes) {
         EXPECT_NE(damaged.error().message.find("damaged"), std::string::npos);
     }
     std::vector<std::uint8_t> old_version(bytes->begin(), bytes->end());
-    old_version[8] = 1;
-    ASSERT_TRUE(write_file_atomically(dir + "/v1.bvh", old_version));
-    EXPECT_NE(Bvh::load(dir + "/v1.bvh", mesh).error().message.find("version 1, expected 2"),
-              std::string::npos);
+    for (const std::uint8_t v : {1, 2}) { // version 2 held node indices, not offsets
+        old_version[8] = v;
+        ASSERT_TRUE(write_file_atomically(dir + "/old.bvh", old_version));
+        EXPECT_NE(Bvh::load(dir + "/old.bvh", mesh)
+                      .error()
+                      .message.find("version " + std::to_string(v) + ", expected 3"),
+                  std::string::npos);
+    }
     // The structural checks, on files whose checksum is made to match (as a crafted file's
     // would be): traversal must never read out of bounds.
     auto rehashed = [&](std::vector<std::uint8_t> b) {
@@ -1099,6 +1103,20 @@ TEST(Bvh, SaveAndLoadRoundTripAndRejectOtherMeshes) {
     const auto bad_ref = Bvh::load(dir + "/ref.bvh", mesh);
     ASSERT_FALSE(bad_ref);
     EXPECT_NE(bad_ref.error().message.find("bad child reference"), std::string::npos);
+    // An inner reference that is not a whole node's offset (NodeRef::inner), though its node
+    // index is in range, would make the walks read boxes straddling two nodes.
+    int inner_slot = -1;
+    for (int i = 0; i < 8 && inner_slot < 0; ++i)
+        if (!bvh.nodes()[0].child[i].empty() && !bvh.nodes()[0].child[i].is_leaf())
+            inner_slot = i;
+    ASSERT_GE(inner_slot, 0) << "the test mesh's root has no inner child";
+    std::vector<std::uint8_t> skewed(bytes->begin(), bytes->end());
+    const std::uint32_t skew = bvh.nodes()[0].child[inner_slot].bits + 1;
+    std::memcpy(skewed.data() + child0 + 4 * static_cast<std::size_t>(inner_slot), &skew, 4);
+    ASSERT_TRUE(write_file_atomically(dir + "/skewed.bvh", rehashed(skewed)));
+    const auto skewed_ref = Bvh::load(dir + "/skewed.bvh", mesh);
+    ASSERT_FALSE(skewed_ref);
+    EXPECT_NE(skewed_ref.error().message.find("bad child reference"), std::string::npos);
     // An empty child slot must have the empty box: a ray entering it would follow the empty
     // reference (its bits read as a leaf far beyond the packets).
     std::vector<std::uint8_t> empty(bytes->begin(), bytes->end());

@@ -19,7 +19,7 @@ constexpr float kShortDirection = 0x1p-64f;
 
 /// A reference to a child: an inner node, a leaf (a run of triangle packets) or nothing.
 /// Leaf: bit 31 set, bits 27..30 hold the packet count minus one (1..16 packets), bits 0..26 the
-/// first packet. Inner: the node index (< 2^31).
+/// first packet. Inner: the node index times kNodeScale (below; node() gives the index back).
 struct NodeRef {
     std::uint32_t bits = kEmpty;
 
@@ -27,13 +27,20 @@ struct NodeRef {
     static constexpr std::uint32_t kLeafBit = 0x80000000u;
     static constexpr std::uint32_t kMaxFirstPacket = (1u << 27) - 2; // keeps kEmpty unambiguous
 
-    static constexpr NodeRef inner(std::uint32_t node) { return {node}; }
+    /// An inner reference holds the node's byte offset in the node array divided by 8 (index
+    /// times 28), so the walks find a node at nodes + 8 * bits, which x86 addressing does in
+    /// the load itself; an index took three dependent operations (x 7, x 32, + base) on the
+    /// walk's critical path: single shadow rays +1.4..4%, diffuse +0.3..1.6% (bench/ab.sh).
+    /// Bit 31 stays clear, so at most kMaxNodes nodes (76.7 million).
+    static constexpr std::uint32_t kNodeScale = 28;
+    static constexpr std::uint32_t kMaxNodes = 0x7FFFFFFFu / kNodeScale + 1;
+    static constexpr NodeRef inner(std::uint32_t node) { return {node * kNodeScale}; }
     static constexpr NodeRef leaf(std::uint32_t first_packet, std::uint32_t packet_count) {
         return {kLeafBit | ((packet_count - 1) << 27) | first_packet};
     }
     constexpr bool empty() const { return bits == kEmpty; }
     constexpr bool is_leaf() const { return (bits & kLeafBit) != 0; }
-    constexpr std::uint32_t node() const { return bits; }
+    constexpr std::uint32_t node() const { return bits / kNodeScale; }
     constexpr std::uint32_t first_packet() const { return bits & ((1u << 27) - 1); }
     constexpr std::uint32_t packet_count() const { return ((bits >> 27) & 0xFu) + 1; }
 };
