@@ -39,7 +39,7 @@ if(TT_BUILD_TESTS)
   # The same build twice on the bundled example: the driver runs, and one build agrees with
   # itself (exit 3 if the hits differed).
   add_test(NAME bench_ab_same_build
-           COMMAND ab_driver --rounds 1 --width 64 $<TARGET_FILE:tritrace_ab>
+           COMMAND ab_driver --rounds 1 --build-rounds 1 --width 64 $<TARGET_FILE:tritrace_ab>
                    $<TARGET_FILE:tritrace_ab> ${PROJECT_SOURCE_DIR}/examples/bunny.obj)
   set_tests_properties(bench_ab_same_build PROPERTIES LABELS bench)
 endif()

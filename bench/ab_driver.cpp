@@ -20,6 +20,7 @@ using LoadFn = void* (*)(const char*, int, double*);
 using FreeFn = void (*)(void*);
 using RaysFn = std::size_t (*)(void*, int);
 using TraceFn = double (*)(void*, int, int, unsigned, std::size_t, std::uint64_t*);
+using BuildFn = double (*)(void*, unsigned);
 
 struct Build {
     std::string path;
@@ -28,6 +29,7 @@ struct Build {
     FreeFn free = nullptr;
     RaysFn rays = nullptr;
     TraceFn trace = nullptr;
+    BuildFn build = nullptr;
 };
 
 /// Opens `path` with its own symbols (RTLD_LOCAL; the shim is linked -Bsymbolic, so each copy
@@ -49,6 +51,7 @@ Build open_build(const std::string& path) {
     b.free = reinterpret_cast<FreeFn>(sym("tt_ab_free"));
     b.rays = reinterpret_cast<RaysFn>(sym("tt_ab_rays"));
     b.trace = reinterpret_cast<TraceFn>(sym("tt_ab_trace"));
+    b.build = reinterpret_cast<BuildFn>(sym("tt_ab_build"));
     return b;
 }
 
@@ -75,6 +78,7 @@ int main(int argc, char** argv) {
     int width = 1024;
     std::size_t stride = 1;
     bool allow_different = false;
+    int build_rounds = 0;
     std::vector<std::string> set_names{"primary", "diffuse", "shadow"};
     app.add_option("A", path_a, "The baseline build (a shared object)")->required();
     app.add_option("B", path_b, "The build to compare (a shared object)")->required();
@@ -87,9 +91,12 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1, 8192));
     app.add_option("--stride", stride, "Trace every K-th ray only (for slow scenes)")
         ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
-    app.add_option("--sets", set_names, "Ray sets to time")
+    app.add_option("--sets", set_names, "Ray sets to time (none: builds only)")
         ->delimiter(',')
-        ->check(CLI::IsMember({"primary", "diffuse", "shadow"}));
+        ->check(CLI::IsMember({"primary", "diffuse", "shadow", "none"}));
+    app.add_option("--build-rounds", build_rounds,
+                   "Also time this many builds of each, taking turns (the builder's A/B)")
+        ->check(CLI::Range(0, 1000));
     app.add_flag("--allow-different-hits", allow_different,
                  "Time the builds even when their hits differ (a change of the test itself)");
     CLI11_PARSE(app, argc, argv);
@@ -110,7 +117,25 @@ int main(int argc, char** argv) {
             }
             fmt::print("{} (build {:.1f} / {:.1f} ms)\n", base_name(scene), build_ms[0],
                        build_ms[1]);
+            if (build_rounds > 0) {
+                std::vector<double> ms[2], ratio;
+                for (int r = 0; r < build_rounds; ++r) {
+                    double s[2];
+                    for (int turn = 0; turn < 2; ++turn) {
+                        const int k = (r + turn) % 2;
+                        s[k] = builds[k].build(bench[k], threads);
+                    }
+                    for (int k = 0; k < 2; ++k)
+                        ms[k].push_back(s[k] * 1e3);
+                    ratio.push_back(s[1] / s[0]);
+                }
+                const auto [lo, hi] = std::minmax_element(ratio.begin(), ratio.end());
+                fmt::print("  {:<8} {:9.1f} {:9.1f}   B/A {:.3f} ({:.3f}..{:.3f}) ms, time ratio\n",
+                           "build", median(ms[0]), median(ms[1]), median(ratio), *lo, *hi);
+            }
             for (const std::string& name : set_names) {
+                if (name == "none")
+                    continue;
                 const int set = name == "primary" ? 0 : name == "diffuse" ? 1 : 2;
                 const std::size_t n = (builds[0].rays(bench[0], set) + stride - 1) / stride;
                 if (n != (builds[1].rays(bench[1], set) + stride - 1) / stride) {

@@ -23,6 +23,7 @@ using namespace tritrace;
 namespace {
 
 struct Bench {
+    TriangleMesh mesh;
     std::unique_ptr<Bvh> bvh;
     std::vector<Ray> sets[3]; // primary, diffuse, shadow
     std::vector<Hit> hits;
@@ -33,9 +34,11 @@ struct Bench {
 /// cosine-weighted bounce per primary hit, a shadow ray per primary hit.
 Bench* load(const char* path, int width) {
     auto b = std::make_unique<Bench>();
-    Expected<TriangleMesh> mesh = load_mesh(path);
-    if (!mesh)
-        throw std::runtime_error(mesh.error().to_string());
+    Expected<TriangleMesh> loaded = load_mesh(path);
+    if (!loaded)
+        throw std::runtime_error(loaded.error().to_string());
+    b->mesh = std::move(*loaded);
+    const TriangleMesh* mesh = &b->mesh;
     const auto t0 = std::chrono::steady_clock::now();
     b->bvh = std::make_unique<Bvh>(Bvh::build(*mesh, {}));
     b->build_ms =
@@ -85,6 +88,20 @@ __attribute__((visibility("default"))) void* tt_ab_load(const char* path, int wi
 
 __attribute__((visibility("default"))) void tt_ab_free(void* bench) {
     delete static_cast<Bench*>(bench);
+}
+
+/// Builds the scene's BVH again (default settings) on `threads` threads; returns the seconds
+/// the build took. The new BVH replaces the old one.
+__attribute__((visibility("default"))) double tt_ab_build(void* bench, unsigned threads) {
+    Bench& b = *static_cast<Bench*>(bench);
+    double seconds = 0;
+    with_thread_limit(threads, [&] {
+        b.bvh.reset();
+        const auto t0 = std::chrono::steady_clock::now();
+        b.bvh = std::make_unique<Bvh>(Bvh::build(b.mesh, {}));
+        seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    });
+    return seconds;
 }
 
 /// Rays in set `set` (0 primary, 1 diffuse, 2 shadow).
