@@ -14,8 +14,8 @@ namespace tritrace {
 namespace {
 
 constexpr char kMagic[8] = {'T', 'T', 'B', 'V', 'H', '8', 'W', '4'};
-// 2 (2026-12-20): the payload's hash. Version 1 files are refused ("rebuild it"); --bvh-cache
-// rebuilds them.
+// 2 (2026-12-20): the payload's hash. 3 (the same day): inner references as node offsets
+// (NodeRef::inner). Older files are refused ("rebuild it"); --bvh-cache rebuilds them.
 constexpr std::uint32_t kVersion = 3;
 constexpr std::uint32_t kLittle = 0x01020304u; // stored natively: reads back the same only on a
                                                // machine of the same byte order
