@@ -7,10 +7,10 @@
 #   Example: bench/ab.sh HEAD . --rounds 15 ../shared/scenes/bunny.obj
 #            bench/ab.sh HEAD~1 HEAD --batch --threads 2 --sets diffuse build/scenes/terrain.obj
 # Options after the revisions go to ab_driver (--rounds N, --threads N, --batch, --sets LIST,
-# --stride K, --width W, --build-rounds N, --allow-different-hits; ab_driver --help). The shim and the driver
-# always come from this working tree, so a revision qualifies if it has the library API they
-# call (Bvh::build, Bvh::intersect, the ray sets of render/ray_sets.h). Environment such as
-# TT_SIMD=avx2 reaches both revisions alike.
+# --stride K, --width W, --build-rounds N, --allow-different-hits; ab_driver --help). The shim
+# and the driver always come from this working tree, so a revision qualifies if it has the
+# library API they call (Bvh::build, Bvh::intersect, render/ray_sets.h, core/hash.h: commits
+# from 00e95a0 on). Environment such as TT_SIMD=avx2 reaches both revisions alike.
 set -euo pipefail
 shopt -s inherit_errexit
 cd "$(dirname "$0")/.."

@@ -65,6 +65,34 @@ std::string base_name(const std::string& path) {
     return slash == std::string::npos ? path : path.substr(slash + 1);
 }
 
+/// Per-round seconds of the two builds taking turns (A first in even rounds, B in odd), and
+/// the medians and range of the ratios.
+struct Turns {
+    std::vector<double> seconds[2];
+    double ratio = 0, lo = 0, hi = 0; ///< of A's seconds over B's (B's speed-up)
+};
+
+template <class Run> // Run(k): seconds of build k's turn
+Turns take_turns(int rounds, Run&& run) {
+    Turns t;
+    std::vector<double> ratio;
+    for (int r = 0; r < rounds; ++r) {
+        double s[2];
+        for (int turn = 0; turn < 2; ++turn) {
+            const int k = (r + turn) % 2;
+            s[k] = run(k);
+        }
+        for (int k = 0; k < 2; ++k)
+            t.seconds[k].push_back(s[k]);
+        ratio.push_back(s[0] / s[1]);
+    }
+    const auto [lo, hi] = std::minmax_element(ratio.begin(), ratio.end());
+    t.lo = *lo;
+    t.hi = *hi;
+    t.ratio = median(ratio);
+    return t;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -118,20 +146,12 @@ int main(int argc, char** argv) {
             fmt::print("{} (build {:.1f} / {:.1f} ms)\n", base_name(scene), build_ms[0],
                        build_ms[1]);
             if (build_rounds > 0) {
-                std::vector<double> ms[2], ratio;
-                for (int r = 0; r < build_rounds; ++r) {
-                    double s[2];
-                    for (int turn = 0; turn < 2; ++turn) {
-                        const int k = (r + turn) % 2;
-                        s[k] = builds[k].build(bench[k], threads);
-                    }
-                    for (int k = 0; k < 2; ++k)
-                        ms[k].push_back(s[k] * 1e3);
-                    ratio.push_back(s[1] / s[0]);
-                }
-                const auto [lo, hi] = std::minmax_element(ratio.begin(), ratio.end());
+                // As a time ratio B/A, the inverse of Turns::ratio.
+                const Turns t = take_turns(
+                    build_rounds, [&](int k) { return builds[k].build(bench[k], threads); });
                 fmt::print("  {:<8} {:9.1f} {:9.1f}   B/A {:.3f} ({:.3f}..{:.3f}) ms, time ratio\n",
-                           "build", median(ms[0]), median(ms[1]), median(ratio), *lo, *hi);
+                           "build", median(t.seconds[0]) * 1e3, median(t.seconds[1]) * 1e3,
+                           1 / t.ratio, 1 / t.hi, 1 / t.lo);
             }
             for (const std::string& name : set_names) {
                 if (name == "none")
@@ -151,20 +171,12 @@ int main(int argc, char** argv) {
                     if (!allow_different)
                         continue;
                 }
-                std::vector<double> rate[2], ratio;
-                for (int r = 0; r < rounds; ++r) {
-                    double s[2];
-                    for (int turn = 0; turn < 2; ++turn) { // A first in even rounds, B in odd
-                        const int k = (r + turn) % 2;
-                        s[k] = builds[k].trace(bench[k], set, batch, threads, stride, &digest[k]);
-                    }
-                    for (int k = 0; k < 2; ++k)
-                        rate[k].push_back(double(n) / s[k] * 1e-6);
-                    ratio.push_back(s[0] / s[1]);
-                }
-                const auto [lo, hi] = std::minmax_element(ratio.begin(), ratio.end());
-                fmt::print("  {:<8} {:9.3f} {:9.3f}   B/A {:.3f} ({:.3f}..{:.3f})\n", name,
-                           median(rate[0]), median(rate[1]), median(ratio), *lo, *hi);
+                const Turns t = take_turns(rounds, [&](int k) {
+                    return builds[k].trace(bench[k], set, batch, threads, stride, &digest[k]);
+                });
+                auto rate = [&](int k) { return double(n) / median(t.seconds[k]) * 1e-6; };
+                fmt::print("  {:<8} {:9.3f} {:9.3f}   B/A {:.3f} ({:.3f}..{:.3f})\n", name, rate(0),
+                           rate(1), t.ratio, t.lo, t.hi);
                 std::fflush(stdout);
             }
             for (int k = 0; k < 2; ++k)

@@ -4,14 +4,14 @@
 // one process and time them in turn. The C interface below is all the driver sees; it is the
 // only part that must stay stable across revisions.
 #include <tritrace/accel/bvh.h>
+#include <tritrace/core/hash.h>
 #include <tritrace/core/parallel.h>
+#include <tritrace/core/timer.h>
 #include <tritrace/io/mesh_io.h>
 #include <tritrace/render/ray_sets.h>
 
-#include <chrono>
 #include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <exception>
 #include <memory>
 #include <span>
@@ -30,6 +30,14 @@ struct Bench {
     double build_ms = 0;
 };
 
+/// Builds `b.mesh`'s BVH (default settings) into `b.bvh`; returns the milliseconds taken.
+double build(Bench& b) {
+    b.bvh.reset();
+    const Timer timer;
+    b.bvh = std::make_unique<Bvh>(Bvh::build(b.mesh, {}));
+    return timer.elapsed_ms();
+}
+
 /// The same ray sets as bench/compare_embree: a width x width camera framing the bounds, one
 /// cosine-weighted bounce per primary hit, a shadow ray per primary hit.
 Bench* load(const char* path, int width) {
@@ -38,34 +46,13 @@ Bench* load(const char* path, int width) {
     if (!loaded)
         throw std::runtime_error(loaded.error().to_string());
     b->mesh = std::move(*loaded);
-    const TriangleMesh* mesh = &b->mesh;
-    const auto t0 = std::chrono::steady_clock::now();
-    b->bvh = std::make_unique<Bvh>(Bvh::build(*mesh, {}));
-    b->build_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    const Scene scene(*mesh);
-    const Camera camera(Camera::frame(mesh->bounds(), width, width));
+    b->build_ms = build(*b);
+    const Scene scene(b->mesh);
+    const Camera camera(Camera::frame(b->mesh.bounds(), width, width));
     b->sets[0] = make_primary_rays(camera);
     b->sets[1] = make_secondary_rays(scene, b->sets[0], RaySetKind::Diffuse);
     b->sets[2] = make_secondary_rays(scene, b->sets[0], RaySetKind::Shadow);
     return b.release();
-}
-
-/// FNV-style fold of every hit's bits, so that the driver can tell whether two revisions
-/// answer alike.
-std::uint64_t digest(std::span<const Hit> hits) {
-    std::uint64_t h = 0xcbf29ce484222325ull;
-    for (const Hit& hit : hits) {
-        std::uint32_t w[4];
-        static_assert(sizeof(Hit) >= sizeof(w));
-        std::memcpy(&w[0], &hit.t, 4);
-        std::memcpy(&w[1], &hit.u, 4);
-        std::memcpy(&w[2], &hit.v, 4);
-        w[3] = hit.prim;
-        for (std::uint32_t x : w)
-            h = (h ^ x) * 0x100000001b3ull;
-    }
-    return h;
 }
 
 } // namespace
@@ -93,15 +80,9 @@ __attribute__((visibility("default"))) void tt_ab_free(void* bench) {
 /// Builds the scene's BVH again (default settings) on `threads` threads; returns the seconds
 /// the build took. The new BVH replaces the old one.
 __attribute__((visibility("default"))) double tt_ab_build(void* bench, unsigned threads) {
-    Bench& b = *static_cast<Bench*>(bench);
-    double seconds = 0;
-    with_thread_limit(threads, [&] {
-        b.bvh.reset();
-        const auto t0 = std::chrono::steady_clock::now();
-        b.bvh = std::make_unique<Bvh>(Bvh::build(b.mesh, {}));
-        seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    });
-    return seconds;
+    double ms = 0;
+    with_thread_limit(threads, [&] { ms = build(*static_cast<Bench*>(bench)); });
+    return ms * 1e-3;
 }
 
 /// Rays in set `set` (0 primary, 1 diffuse, 2 shadow).
@@ -128,7 +109,7 @@ __attribute__((visibility("default"))) double tt_ab_trace(void* bench, int set, 
     std::span<Hit> hits(b.hits);
     double seconds = 0;
     with_thread_limit(threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
+        const Timer timer;
         parallel_for(rays.size(), 1024, [&](std::size_t lo, std::size_t hi) {
             if (batch) {
                 b.bvh->intersect(rays.subspan(lo, hi - lo), hits.subspan(lo, hi - lo), q);
@@ -137,9 +118,9 @@ __attribute__((visibility("default"))) double tt_ab_trace(void* bench, int set, 
                     hits[i] = b.bvh->intersect(rays[i], q);
             }
         });
-        seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        seconds = timer.elapsed_ms() * 1e-3;
     });
-    *hit_digest = digest(hits);
+    *hit_digest = hash_bytes(hits.data(), hits.size_bytes()); // Hit has no padding
     return seconds;
 }
 

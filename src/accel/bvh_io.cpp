@@ -107,16 +107,18 @@ Expected<Bvh> Bvh::load(const std::string& path, const TriangleMesh& mesh) {
     out.triangle_count_ = h.triangle_count;
     out.left_out_ = kUnknown; // refit() looks for them
     // Check every reference, so a corrupt file cannot make traversal read out of bounds.
+    // An inner reference must be a whole node's offset (NodeRef::inner) inside the array.
+    auto valid_inner = [&](NodeRef r) {
+        return r.bits % NodeRef::kNodeScale == 0 && r.node() < h.node_count;
+    };
     auto valid_ref = [&](NodeRef r, std::size_t parent) {
         if (r.empty())
             return true;
         if (r.is_leaf())
             return std::uint64_t(r.first_packet()) + r.packet_count() <= h.packet_count;
-        // A whole node's offset (NodeRef::inner), after its parent: no cycles.
-        return r.bits % NodeRef::kNodeScale == 0 && r.node() < h.node_count && r.node() > parent;
+        return valid_inner(r) && r.node() > parent; // children after parents: no cycles
     };
-    if (!(out.root_.empty() || out.root_.is_leaf() ||
-          (out.root_.bits % NodeRef::kNodeScale == 0 && out.root_.node() < h.node_count)) ||
+    if (!(out.root_.empty() || out.root_.is_leaf() || valid_inner(out.root_)) ||
         (out.root_.is_leaf() && !valid_ref(out.root_, 0)))
         return Error{path, 0, 0, "BVH file has a bad root"};
     // An empty slot needs the empty box (lo = +inf, hi = -inf, as the builder writes it), which
