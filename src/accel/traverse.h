@@ -26,7 +26,7 @@ struct BvhView {
 inline const Bvh8Node& node_at(const BvhView& bvh, std::uint32_t ref) {
     static_assert(sizeof(Bvh8Node) == 8 * NodeRef::kNodeScale);
     return *reinterpret_cast<const Bvh8Node*>(reinterpret_cast<const char*>(bvh.nodes) +
-                                              std::size_t(ref) * 8);
+                                              NodeRef{ref}.node_offset());
 }
 
 // kShortDirection: bvh_node.h.

@@ -2,6 +2,7 @@
 // The BVH's memory layout: 8-wide nodes of SoA child boxes, and leaves as packets of 4 triangles.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace tritrace {
@@ -41,6 +42,9 @@ struct NodeRef {
     constexpr bool empty() const { return bits == kEmpty; }
     constexpr bool is_leaf() const { return (bits & kLeafBit) != 0; }
     constexpr std::uint32_t node() const { return bits / kNodeScale; }
+    /// An inner node's byte offset in the node array (the walks' address, without node()'s
+    /// division).
+    constexpr std::size_t node_offset() const { return std::size_t(bits) * 8; }
     constexpr std::uint32_t first_packet() const { return bits & ((1u << 27) - 1); }
     constexpr std::uint32_t packet_count() const { return ((bits >> 27) & 0xFu) + 1; }
 };

@@ -64,7 +64,8 @@ Hit traverse(const Bvh& bvh, const Ray& ray, TriangleTest&& test) noexcept {
             }
             continue;
         }
-        const Bvh8Node& n = bvh.nodes()[e.ref.node()];
+        const Bvh8Node& n = *reinterpret_cast<const Bvh8Node*>(
+            reinterpret_cast<const char*>(bvh.nodes().data()) + e.ref.node_offset());
         const float* base = n.bounds;
         Entry hits[8];
         int count = 0;
