@@ -761,40 +761,14 @@ inline unsigned group_leaf(const BvhView& bvh, std::uint32_t ref, const Group16&
 /// cannot follow each ray's own way down to its first hit.)
 void trace_hull16(const BvhView& bvh, const Group16& G, const RayHull& H, Best16& best) {
     const unsigned active = G.valid;
-    float far = lane_max(best.t, active);
-    StackEntry stack[kStackSize];
-    int sp = 0;
-    std::uint32_t ref = bvh.root;
-    for (;;) {
-        if (ref & kLeafBit) {
-            if (group_leaf<false>(bvh, ref, G, active, best))
-                far = lane_max(best.t, active);
-        } else {
-            const Bvh8Node& node = node_at(bvh, ref);
-            float dist[8];
-            unsigned m = hull_node(node, H, G, far, dist);
-            if (m) {
-                const int first = __builtin_ctz(m);
-                m &= m - 1;
-                if (!m) {
-                    ref = node.child[first].bits;
-                    continue;
-                }
-                push_far_to_near(stack, sp, node, dist, first, m);
-                ref = stack[--sp].ref; // the nearest
-                continue;
-            }
-        }
-        for (;;) { // pop the next entry some ray can still reach
-            if (sp == 0)
-                return;
-            const StackEntry& e = stack[--sp];
-            if (e.dist <= far) {
-                ref = e.ref;
-                break;
-            }
-        }
-    }
+    walk_hull(
+        bvh, lane_max(best.t, active),
+        [&](const Bvh8Node& node, float far, float dist[8]) {
+            return hull_node(node, H, G, far, dist);
+        },
+        [&](std::uint32_t ref, float far) {
+            return group_leaf<false>(bvh, ref, G, active, best) ? lane_max(best.t, active) : far;
+        });
 }
 
 /// Continues the lanes in `lanes` as single-ray walks from `from`, merging their results.

@@ -641,32 +641,23 @@ inline float beam8(const Packet8& P, const BvhView& bvh) {
     return (lane_max8(width) + lane_max8(spread) * lane_max8(reach)) / bvh.beam_limit;
 }
 
-/// The frustum walk of eight coherent rays (as trace_packet8, whose results it gives bit for bit).
-inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
-                        const float t_max[8], float out_t[8], float out_u[8], float out_v[8],
-                        std::uint32_t out_prim[8]) {
-    alignas(32) float bt[8];
-    for (int l = 0; l < 8; ++l) {
-        bt[l] = t_max[l];
-        out_u[l] = out_v[l] = 0;
-        out_prim[l] = kInvalidPrim;
-    }
-    __m256 best = _mm256_load_ps(bt);
-    auto to_mask = [](__m256 a, __m256 b) {
-        return static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(a, b, _CMP_LE_OQ)));
-    };
-    float far = lane_max8(best);
+/// The frustum walk shared by the 8-ray packets and the AVX-512 file's 16-ray groups: a
+/// closest-hit walk of the hull's boxes, nearest child first, that pops only entries some ray
+/// can still reach. `node_test(node, far, dist)` is hull_node_with for the packet's near
+/// planes and mask; `leaf(ref, far)` tests a leaf against the rays and returns the new `far`,
+/// the largest best t of any ray.
+template <class NodeTest, class Leaf>
+inline void walk_hull(const BvhView& bvh, float far, NodeTest&& node_test, Leaf&& leaf) {
     StackEntry stack[kStackSize];
     int sp = 0;
     std::uint32_t ref = bvh.root;
     for (;;) {
         if (ref & kLeafBit) {
-            packet8_leaf(bvh, ref, P, 0xFF, bt, out_u, out_v, out_prim, best);
-            far = lane_max8(best);
+            far = leaf(ref, far);
         } else {
             const Bvh8Node& node = node_at(bvh, ref);
             float dist[8];
-            unsigned m = hull_node_with(node, H, P.near_off, far, dist, to_mask);
+            unsigned m = node_test(node, far, dist);
             if (m) {
                 const int first = __builtin_ctz(m);
                 m &= m - 1;
@@ -680,11 +671,8 @@ inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
             }
         }
         for (;;) { // pop the next entry some ray can still reach
-            if (sp == 0) {
-                for (int l = 0; l < 8; ++l)
-                    out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
+            if (sp == 0)
                 return;
-            }
             const StackEntry& e = stack[--sp];
             if (e.dist <= far) {
                 ref = e.ref;
@@ -692,6 +680,32 @@ inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
             }
         }
     }
+}
+
+/// The frustum walk of eight coherent rays (as trace_packet8, whose results it gives bit for bit).
+inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
+                        const float t_max[8], float out_t[8], float out_u[8], float out_v[8],
+                        std::uint32_t out_prim[8]) {
+    alignas(32) float bt[8];
+    for (int l = 0; l < 8; ++l) {
+        bt[l] = t_max[l];
+        out_u[l] = out_v[l] = 0;
+        out_prim[l] = kInvalidPrim;
+    }
+    __m256 best = _mm256_load_ps(bt);
+    walk_hull(
+        bvh, lane_max8(best),
+        [&](const Bvh8Node& node, float far, float dist[8]) {
+            return hull_node_with(node, H, P.near_off, far, dist, [](__m256 a, __m256 b) {
+                return static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(a, b, _CMP_LE_OQ)));
+            });
+        },
+        [&](std::uint32_t ref, float) {
+            packet8_leaf(bvh, ref, P, 0xFF, bt, out_u, out_v, out_prim, best);
+            return lane_max8(best);
+        });
+    for (int l = 0; l < 8; ++l)
+        out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
 }
 
 /// Direction octant, dominant axis and the sign of t_min: rays with different keys cannot share
