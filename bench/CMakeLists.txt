@@ -23,6 +23,13 @@ find_package(embree 3 QUIET)
 if(embree_FOUND)
   add_executable(compare_embree compare_embree.cpp)
   target_link_libraries(compare_embree PRIVATE tritrace embree fmt::fmt nlohmann_json::nlohmann_json)
+  if(TARGET tritrace_test_support) # for --leaks: the watertightness tests' spheres and targets
+    target_link_libraries(compare_embree PRIVATE tritrace_test_support)
+    target_compile_definitions(compare_embree PRIVATE TT_HAVE_TEST_SUPPORT=1)
+    # Where Embree is installed: the count runs and tritrace leaks nothing (exit 1 otherwise).
+    add_test(NAME bench_embree_leaks COMMAND compare_embree --leaks)
+    set_tests_properties(bench_embree_leaks PROPERTIES LABELS bench)
+  endif()
 else()
   message(STATUS "Embree 3 not found: bench/compare_embree is not built (apt-get install libembree-dev)")
 endif()

@@ -1,12 +1,18 @@
 // SPDX-License-Identifier: MIT
 // tritrace against Intel Embree 3 on the same scenes and rays, side by side in one run: build
 // time, bytes per triangle and Mrays/s for primary, diffuse and shadow rays at 1 and 2
-// threads. Hits are compared before anything is timed; disagreement fails the run.
+// threads. Hits are compared before anything is timed; disagreement fails the run. `--leaks`
+// instead counts, for both libraries, the rays through the vertices and edge midpoints of closed
+// spheres that find no triangle (the foundation's watertightness test).
 #include <tritrace/accel/bvh.h>
 #include <tritrace/core/parallel.h>
 #include <tritrace/core/timer.h>
 #include <tritrace/io/mesh_io.h>
 #include <tritrace/render/ray_sets.h>
+
+#if defined(TT_HAVE_TEST_SUPPORT)
+#include "../tests/support/generators.h"
+#endif
 
 #include <embree3/rtcore.h>
 #include <fmt/core.h>
@@ -40,6 +46,7 @@ struct Options {
     /// "avx2": tritrace's AVX2 path against Embree's AVX2 code (`isa=avx2`), as on a CPU
     /// without AVX-512; empty: each library's best for this CPU.
     std::string isa;
+    bool leaks = false; // the watertightness count instead of the benchmark
 };
 
 std::string g_embree_isa; // Options::isa, for EmbreeScene
@@ -242,6 +249,78 @@ double disagreement(const std::vector<Hit>& tt, const std::vector<float>& em, bo
 
 } // namespace
 
+#if defined(TT_HAVE_TEST_SUPPORT)
+/// `--leaks`: rays from points inside closed icospheres through every vertex and edge midpoint
+/// (test::for_each_vertex_and_edge_midpoint, as the watertightness tests shoot them), t in
+/// [0, inf): each must hit. Prints, per sphere, how many found nothing with tritrace's default
+/// BVH, Embree's default scene and Embree's robust scene, for closest-hit and any-hit queries.
+/// Spheres: the unit one of 5,120 triangles (the kernel tests') and the robustness tests' four
+/// of 1,280 at extreme and mixed scales. With --isa avx2, both on their AVX2 code. Exit 1 if
+/// tritrace leaks.
+int count_leaks(const Options& opt) {
+    struct Sphere {
+        const char* name;
+        int level;
+        float radius;
+        Vec3 centre;
+        std::vector<Vec3> from; // in units of the radius, from the centre
+    };
+    const std::vector<Sphere> spheres = {
+        {"unit, 5,120 triangles",
+         4,
+         1.0f,
+         {0, 0, 0},
+         {{0, 0, 0}, {0.1f, -0.2f, 0.3f}, {-0.5f, 0.4f, 0.1f}}},
+        {"radius 1e3 at 1e5", 3, 1e3f, {1e5f, -1e5f, 3e5f}, {{0, 0, 0}, {0.3f, -0.2f, 0.1f}}},
+        {"radius 1e-5", 3, 1e-5f, {0, 0, 0}, {{0, 0, 0}, {0.3f, -0.2f, 0.1f}}},
+        {"radius 1e-3 at 1e4", 3, 1e-3f, {1e4f, 1e4f, -1e4f}, {{0, 0, 0}, {0.3f, -0.2f, 0.1f}}},
+        {"triangles of 1e-8", 3, 5e-8f, {1e-7f, 0, 0}, {{0, 0, 0}, {0.3f, -0.2f, 0.1f}}},
+    };
+    fmt::print("| sphere | rays | tritrace closest / any | Embree closest / any | Embree robust "
+               "closest / any |\n|---|---:|---:|---:|---:|\n");
+    std::size_t tt_total = 0;
+    for (const Sphere& sp : spheres) {
+        TriangleMesh mesh = test::make_icosphere(sp.level);
+        for (Vec3& v : mesh.vertices)
+            v = sp.centre + v * sp.radius;
+        std::vector<Ray> rays;
+        for (const Vec3& off : sp.from) {
+            const Vec3 from = sp.centre + off * sp.radius;
+            test::for_each_vertex_and_edge_midpoint(mesh, [&](const Vec3& target) {
+                Ray r;
+                r.org = from;
+                r.dir = target - from;
+                rays.push_back(r);
+            });
+        }
+        Bvh bvh = Bvh::build(mesh);
+        if (opt.isa == "avx2")
+            bvh.set_simd_path(SimdPath::Avx2);
+        std::vector<Hit> hits(rays.size());
+        std::size_t counts[6] = {};
+        for (int q = 0; q < 2; ++q) {
+            tt_single(bvh, rays, hits, q ? Query::AnyHit : Query::Closest);
+            for (const Hit& h : hits)
+                counts[q] += h.found() ? 0 : 1;
+        }
+        for (int robust = 0; robust < 2; ++robust) {
+            const EmbreeScene em(mesh, 1, robust == 1);
+            std::vector<float> t(rays.size());
+            embree_intersect1(em.scene, rays, t);
+            for (float x : t)
+                counts[2 + 2 * robust] += std::isinf(x) ? 1 : 0;
+            embree_occluded1(em.scene, rays, t);
+            for (float x : t)
+                counts[3 + 2 * robust] += x > 0 ? 0 : 1;
+        }
+        tt_total += counts[0] + counts[1];
+        fmt::print("| {} | {} | {} / {} | {} / {} | {} / {} |\n", sp.name, rays.size(), counts[0],
+                   counts[1], counts[2], counts[3], counts[4], counts[5]);
+    }
+    return tt_total == 0 ? 0 : 1;
+}
+#endif
+
 int main(int argc, char** argv) {
     Options opt;
     for (int i = 1; i < argc; ++i) {
@@ -265,6 +344,8 @@ int main(int argc, char** argv) {
             opt.tritrace_only = true;
         else if (a == "--embree-robust")
             opt.embree_robust = true;
+        else if (a == "--leaks")
+            opt.leaks = true;
         else if (a == "--isa") {
             opt.isa = next();
             if (opt.isa != "avx2") {
@@ -296,14 +377,22 @@ int main(int argc, char** argv) {
         } else if (a == "-h" || a == "--help") {
             fmt::print(
                 "usage: compare_embree [--threads 1,2] [--repeat K] [--width W] [--json OUT]\n"
-                "                      [--build-only] [--tritrace-only] [--embree-robust] [--isa "
-                "avx2] [--leaf N] "
-                "[--traversal-cost C] "
-                "[--quality "
-                "fast|medium|high] SCENE...\n");
+                "                      [--build-only] [--tritrace-only] [--embree-robust]\n"
+                "                      [--isa avx2] [--leaf N] [--traversal-cost C]\n"
+                "                      [--quality fast|medium|high] SCENE...\n"
+                "       compare_embree --leaks   (watertightness of both libraries)\n");
             return 0;
         } else
             opt.scenes.push_back(a);
+    }
+    if (opt.leaks) {
+#if defined(TT_HAVE_TEST_SUPPORT)
+        return count_leaks(opt);
+#else
+        fmt::print(stderr,
+                   "compare_embree: --leaks needs the test support library (TT_BUILD_TESTS=ON)\n");
+        return 2;
+#endif
     }
     if (opt.scenes.empty()) {
         fmt::print(stderr, "compare_embree: no scenes given (--help)\n");
