@@ -65,17 +65,23 @@ inline bool finite_f(float x) {
     return x - x == 0.0f;
 }
 
-/// The watertight test's permutation and shear, as WatertightRay<float>::make computes them.
+/// The watertight test's permutation and shear, as WatertightRay<float>::make computes them
+/// (kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2), kx and ky the next axes, swapped when
+/// dir[kz] < 0), in integer arithmetic without a branch: GCC compiled the conditionals into two
+/// jumps, on the dominant axis and on its sign, which a diffuse bounce's random direction
+/// mispredicts about half the time each.
 inline void set_shear(RayPre& p) {
     const float ax = abs_f(p.dir[0]), ay = abs_f(p.dir[1]), az = abs_f(p.dir[2]);
-    p.kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-    p.kx = p.kz == 2 ? 0 : p.kz + 1;
-    p.ky = p.kx == 2 ? 0 : p.kx + 1;
-    if (p.dir[p.kz] < 0) {
-        const int k = p.kx;
-        p.kx = p.ky;
-        p.ky = k;
-    }
+    const int x_gt_y = ax > ay, x_gt_z = ax > az, y_gt_z = ay > az;
+    const int kz = 2 - 2 * (x_gt_y & x_gt_z) - ((x_gt_y ^ 1) & y_gt_z);
+    int kx = (kz + 1) & -(kz != 2);
+    int ky = (kx + 1) & -(kx != 2);
+    const int swap = (kx ^ ky) & -static_cast<int>(p.dir[kz] < 0);
+    kx ^= swap;
+    ky ^= swap;
+    p.kz = kz;
+    p.kx = kx;
+    p.ky = ky;
     p.sx = p.dir[p.kx] / p.dir[p.kz];
     p.sy = p.dir[p.ky] / p.dir[p.kz];
     p.sz = 1.0f / p.dir[p.kz];

@@ -2,6 +2,34 @@
 // Private: per-ray registers and the 4-wide watertight packet test, shared by the AVX2 and
 // AVX-512 traversal files. Included inside their anonymous namespace, after traverse_impl.h.
 
+/// set_shear's choice for each outcome of its comparisons (bit 0: ax > ay, bit 1: ax > az,
+/// bit 2: ay > az) and each set of direction sign bits (bits 3-5): {kx, ky, kz, kz}, the
+/// vpermilps control that gathers (dir[kx], dir[ky], dir[kz], dir[kz]). (A sign bit differs from
+/// set_shear's dir[kz] < 0 only for -0, and dir[kz] is the longest component, never 0 here.)
+struct ShearPerm {
+    alignas(16) std::int32_t k[4];
+    std::ptrdiff_t off[4]; ///< RayPre::off: 16 k (and padding)
+};
+struct ShearPerms {
+    ShearPerm e[64];
+};
+constexpr ShearPerms make_shear_perms() {
+    ShearPerms t{};
+    for (int i = 0; i < 64; ++i) {
+        const bool x_gt_y = i & 1, x_gt_z = i & 2, y_gt_z = i & 4;
+        const int kz = x_gt_y ? (x_gt_z ? 0 : 2) : (y_gt_z ? 1 : 2);
+        int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
+        if ((i >> (3 + kz)) & 1) {
+            const int k = kx;
+            kx = ky;
+            ky = k;
+        }
+        t.e[i] = {{kx, ky, kz, kz}, {16 * kx, 16 * ky, 16 * kz, 0}};
+    }
+    return t;
+}
+inline constexpr ShearPerms kShearPerms = make_shear_perms();
+
 /// setup_ray() in SSE registers: the same bits (the inverse directions are IEEE divisions and
 /// products lane by lane, the rest is copied or chosen exactly as there) in about 50 fewer
 /// instructions: the set-up of every single-ray walk, 8-ray packet and stream ray on the x86
@@ -12,7 +40,9 @@ inline bool setup_ray_sse(const float r[8], RayPre& p) {
                   offsetof(RayPre, inv) == offsetof(RayPre, dir) + 12 &&
                   offsetof(RayPre, inv_near) == offsetof(RayPre, inv) + 12 &&
                   offsetof(RayPre, inv_far) == offsetof(RayPre, inv_near) + 12 &&
-                  offsetof(RayPre, near_off) == offsetof(RayPre, inv_far) + 12);
+                  offsetof(RayPre, near_off) == offsetof(RayPre, inv_far) + 12 &&
+                  offsetof(RayPre, sx) == offsetof(RayPre, kx) + 12 &&
+                  offsetof(RayPre, t_min) == offsetof(RayPre, sx) + 12);
     const __m128 o = _mm_loadu_ps(r);     // org, t_min
     const __m128 d = _mm_loadu_ps(r + 4); // dir, t_max
     const __m128 zero = _mm_setzero_ps();
@@ -40,7 +70,26 @@ inline bool setup_ray_sse(const float r[8], RayPre& p) {
     p.near_off[0] = (neg & 1) << 3;
     p.near_off[1] = (neg & 2) << 2;
     p.near_off[2] = (neg & 4) << 1;
-    set_shear(p);
+    // set_shear(p) by table: the comparisons lane by lane, the permuted direction by vpermilps
+    // and sx, sy, sz by one division (the same IEEE quotients). set_shear's branches on the
+    // dominant axis and its sign mispredicted for random directions, and its branch-free form
+    // put about 20 dependent operations before the first leaf; this one is short and has no
+    // branch (bench/ab.sh, single rays: diffuse +3..15%, primary +1..3%, shadow -1..+3%).
+    const __m128 a = _mm_andnot_ps(sign, d);
+    const int gt = _mm_movemask_ps(_mm_cmpgt_ps(_mm_shuffle_ps(a, a, _MM_SHUFFLE(3, 1, 0, 0)),
+                                                _mm_shuffle_ps(a, a, _MM_SHUFFLE(3, 2, 2, 1)))) &
+                   7;
+    const ShearPerm& sp = kShearPerms.e[gt | (neg & 7) << 3];
+    const __m128i ctrl = _mm_load_si128(reinterpret_cast<const __m128i*>(sp.k));
+    const __m128 dk = _mm_permutevar_ps(d, ctrl);
+    const __m128 q = _mm_div_ps(_mm_blend_ps(dk, _mm_set1_ps(1.0f), 0xC),
+                                _mm_shuffle_ps(dk, dk, _MM_SHUFFLE(2, 2, 2, 2)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(&p.kx), ctrl); // kx, ky, kz (and sx, below)
+    _mm_storeu_ps(&p.sx, q);                                   // sx, sy, sz (and t_min, below)
+    p.t_min = r[3];
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(p.off),
+                     _mm_load_si128(reinterpret_cast<const __m128i*>(sp.off)));
+    p.off[2] = sp.off[2];
     return true;
 }
 

@@ -561,7 +561,9 @@ TEST(Bvh, IncoherentBatchesWithTiedDirectionComponentsMatchSingleRays) {
     // the first of equals as setup_ray takes it), are -0, tiny or zero, in an order with no
     // coherence, so that batches go through the octant streams, which set up eight rays at a
     // time: every ray's batch hit must be the scalar single-ray one bit for bit, for batch
-    // sizes that leave a part of eight, and with invalid rays and t_min < 0 mixed in.
+    // sizes that leave a part of eight, and with invalid rays and t_min < 0 mixed in. The
+    // single-ray API too: the x86 paths choose the permutation by a table of every outcome of
+    // the comparisons and signs (setup_ray_sse), the scalar path by arithmetic (set_shear).
     TriangleMesh mesh = test::make_icosphere(3);
     test::append_mesh(mesh, test::make_random_triangles(11, 300));
     Bvh bvh = Bvh::build(mesh);
@@ -600,6 +602,11 @@ TEST(Bvh, IncoherentBatchesWithTiedDirectionComponentsMatchSingleRays) {
     EXPECT_GT(found, rays.size() / 2);
     for (SimdPath p : supported_paths()) {
         bvh.set_simd_path(p);
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            SCOPED_TRACE(std::string(to_string(p)) + " single ray " + std::to_string(i));
+            expect_same_hit(bvh.intersect(rays[i]), want[i], i);
+            ASSERT_EQ(bvh.occluded(rays[i]), want[i].found());
+        }
         for (std::size_t n : {rays.size(), std::size_t{13}, std::size_t{7}}) {
             const std::span<const Ray> batch(rays.data(), n);
             std::vector<Hit> closest(n), any(n);
