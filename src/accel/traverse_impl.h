@@ -148,9 +148,12 @@ struct WorkCounts {
 /// Starts loading what `ref` points to (a node or a leaf's first packet): the box test of the
 /// current node or the sort overlaps with the miss.
 inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
-    const char* p = (ref & kLeafBit)
-                        ? reinterpret_cast<const char*>(bvh.packets + (ref & ((1u << 27) - 1)))
-                        : reinterpret_cast<const char*>(&node_at(bvh, ref));
+    // Both addresses, one picked by a mask: a jump on the leaf bit would be mispredicted as
+    // often as the kind of child varies, for an address nothing waits on.
+    const auto leaf = reinterpret_cast<std::uintptr_t>(bvh.packets + (ref & ((1u << 27) - 1)));
+    const auto inner = reinterpret_cast<std::uintptr_t>(bvh.nodes) + 8 * std::uintptr_t(ref);
+    const std::uintptr_t m = -std::uintptr_t(ref >> 31);
+    const char* p = reinterpret_cast<const char*>((leaf & m) | (inner & ~m));
     __builtin_prefetch(p);
     __builtin_prefetch(p + 64);
     __builtin_prefetch(p + 128);
