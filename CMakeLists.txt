@@ -43,6 +43,10 @@ function(tritrace_library name)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} tritrace_flags PRIVATE ${ARG_PRIVATE_DEPS} tritrace_warnings)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # PIC (for the Python module) lets GCC assume any exported function may be interposed, so it
+  # would not inline one into another even in the same file (Bvh::intersect called
+  # traversal_view() once per ray). Nothing interposes the library's own functions.
+  target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-interposition>)
 endfunction()
 
 # The layers of docs/architecture.md; each links only the ones below it.

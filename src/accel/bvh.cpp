@@ -201,7 +201,9 @@ detail::BvhView Bvh::traversal_view() const noexcept {
 Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
     const detail::TraceOneFn trace = trace_one_fn(path_);
     const Hit hit = trace(traversal_view(), ray, q);
-    if (hit.found() || !short_direction(ray)) [[likely]]
+    // The rare case first: testing found() first was a jump on hit or miss, mispredicted on
+    // every set that mixes them.
+    if (!short_direction(ray) || hit.found()) [[likely]]
         return hit;
     int k = 0;
     const Ray s = scaled(ray, k);
