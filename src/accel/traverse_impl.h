@@ -150,8 +150,11 @@ struct WorkCounts {
 inline void prefetch_ref(const BvhView& bvh, std::uint32_t ref) {
     // Both addresses, one picked by a mask: a jump on the leaf bit would be mispredicted as
     // often as the kind of child varies, for an address nothing waits on.
-    const auto leaf = reinterpret_cast<std::uintptr_t>(bvh.packets + (ref & ((1u << 27) - 1)));
-    const auto inner = reinterpret_cast<std::uintptr_t>(bvh.nodes) + 8 * std::uintptr_t(ref);
+    // (Integer arithmetic: the address of the kind `ref` is not may lie outside both arrays.)
+    const std::uintptr_t leaf = reinterpret_cast<std::uintptr_t>(bvh.packets) +
+                                sizeof(TriPacket4) * std::uintptr_t(ref & ((1u << 27) - 1));
+    const std::uintptr_t inner =
+        reinterpret_cast<std::uintptr_t>(bvh.nodes) + 8 * std::uintptr_t(ref);
     const std::uintptr_t m = -std::uintptr_t(ref >> 31);
     const char* p = reinterpret_cast<const char*>((leaf & m) | (inner & ~m));
     __builtin_prefetch(p);
