@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One command for the benchmarks of docs/benchmarks.md: installs Embree (benchmark-only), builds
 # Release, generates the large scenes, runs tritrace and Embree side by side on every scene and
-# writes bench/results/<date>.json and .md.   Usage: bench/run.sh [--quick] [--isa avx2]
+# writes bench/results/<date>.json and .md, with both libraries' watertightness counts.
+#   Usage: bench/run.sh [--quick] [--isa avx2]
 #   --quick     only the three scenes of ../shared/scenes
 #   --isa avx2  tritrace's AVX2 path against Embree's AVX2 code (as on a CPU without AVX-512);
 #               writes bench/results/<date>-avx2.json and .md
@@ -42,4 +43,7 @@ stamp=$(date -u +%Y-%m-%d)
 out="bench/results/$stamp$suffix"
 ./build/bench/compare_embree --threads 1,2 --repeat "$repeat" --embree-robust "${isa[@]}" --json "$out.json" "${scenes[@]}"
 python3 bench/report.py "$out.json" > "$out.md"
+# Both libraries' leaks through shared edges and vertices (fails if tritrace leaks).
+{ printf '\n### Watertightness (`compare_embree --leaks`): rays that find no triangle\n\n'
+  ./build/bench/compare_embree --leaks "${isa[@]}"; } >> "$out.md"
 echo "bench: wrote $out.json and .md" >&2
