@@ -235,7 +235,9 @@ void Bvh::intersect(std::span<const Ray> rays, std::span<Hit> hits, Query q) con
         const std::size_t end = std::min(rays.size(), c + kChunk);
         traverse_fn(path_)(view, rays.data() + c, hits.data() + c, end - c, q);
         for (std::size_t i = c; i < end; ++i) // the walks' misses for short directions
-            if (!hits[i].found() && short_direction(rays[i])) [[unlikely]] {
+            // (short_direction first, as in the single-ray call: its first compare fails for
+            // nearly every ray, where found() first is a jump on hit or miss)
+            if (short_direction(rays[i]) && !hits[i].found()) [[unlikely]] {
                 int k = 0;
                 const Ray s = scaled(rays[i], k);
                 hits[i] = unscaled(trace_one_fn(path_)(view, s, q), k);
