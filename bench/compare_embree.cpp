@@ -280,9 +280,7 @@ int count_leaks(const Options& opt) {
                "closest / any |\n|---|---:|---:|---:|---:|\n");
     std::size_t tt_total = 0;
     for (const Sphere& sp : spheres) {
-        TriangleMesh mesh = test::make_icosphere(sp.level);
-        for (Vec3& v : mesh.vertices)
-            v = sp.centre + v * sp.radius;
+        const TriangleMesh mesh = test::make_icosphere(sp.level, sp.radius, sp.centre);
         std::vector<Ray> rays;
         for (const Vec3& off : sp.from) {
             const Vec3 from = sp.centre + off * sp.radius;

@@ -526,16 +526,29 @@ inline void packet8_leaf(const BvhView& bvh, std::uint32_t ref, const Packet8& P
     }
 }
 
-inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8],
-                          float out_t[8], float out_u[8], float out_v[8],
+/// The 8-ray walks' best hits before the walk: each ray's t bound in bt (and `best`, returned),
+/// no hit yet.
+inline __m256 start_best8(const float t_max[8], float bt[8], float out_u[8], float out_v[8],
                           std::uint32_t out_prim[8]) {
-    alignas(32) float bt[8];
     for (int l = 0; l < 8; ++l) {
         bt[l] = t_max[l];
         out_u[l] = out_v[l] = 0;
         out_prim[l] = kInvalidPrim;
     }
-    __m256 best = _mm256_load_ps(bt);
+    return _mm256_load_ps(bt);
+}
+
+/// ...and after it: t of each ray's hit, inf where it found none.
+inline void finish_best8(const float bt[8], const std::uint32_t out_prim[8], float out_t[8]) {
+    for (int l = 0; l < 8; ++l)
+        out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
+}
+
+inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_max[8],
+                          float out_t[8], float out_u[8], float out_v[8],
+                          std::uint32_t out_prim[8]) {
+    alignas(32) float bt[8];
+    __m256 best = start_best8(t_max, bt, out_u, out_v, out_prim);
     PacketEntry stack[kStackSize];
     int sp = 0;
     std::uint32_t ref = bvh.root, mask = 0xFF;
@@ -593,8 +606,7 @@ inline void trace_packet8(const BvhView& bvh, const Packet8& P, const float t_ma
         ref = stack[sp].ref;
         mask = stack[sp].mask;
     }
-    for (int l = 0; l < 8; ++l)
-        out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
+    finish_best8(bt, out_prim, out_t);
 }
 
 // ---- frustum walks ---------------------------------------------------------------------------
@@ -736,12 +748,7 @@ inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
                         const float t_max[8], float out_t[8], float out_u[8], float out_v[8],
                         std::uint32_t out_prim[8]) {
     alignas(32) float bt[8];
-    for (int l = 0; l < 8; ++l) {
-        bt[l] = t_max[l];
-        out_u[l] = out_v[l] = 0;
-        out_prim[l] = kInvalidPrim;
-    }
-    __m256 best = _mm256_load_ps(bt);
+    __m256 best = start_best8(t_max, bt, out_u, out_v, out_prim);
     walk_hull(
         bvh, lane_max8(best),
         [&](const Bvh8Node& node, float far, float dist[8]) {
@@ -753,8 +760,7 @@ inline void trace_hull8(const BvhView& bvh, const Packet8& P, const RayHull& H,
             packet8_leaf(bvh, ref, P, 0xFF, bt, out_u, out_v, out_prim, best);
             return lane_max8(best);
         });
-    for (int l = 0; l < 8; ++l)
-        out_t[l] = out_prim[l] == kInvalidPrim ? __builtin_inff() : bt[l];
+    finish_best8(bt, out_prim, out_t);
 }
 
 /// Direction octant, dominant axis and the sign of t_min: rays with different keys cannot share

@@ -15,13 +15,6 @@
 namespace tritrace {
 namespace {
 
-TriangleMesh transformed_sphere(int level, float radius, const Vec3& centre) {
-    TriangleMesh m = test::make_icosphere(level);
-    for (Vec3& v : m.vertices)
-        v = centre + v * radius;
-    return m;
-}
-
 void expect_sane(const Hit& h, const Ray& r) {
     ASSERT_TRUE(std::isfinite(h.t) && std::isfinite(h.u) && std::isfinite(h.v));
     EXPECT_GE(h.t, r.t_min);
@@ -60,7 +53,7 @@ TEST(Robustness, NoLeaksAtExtremeAndMixedScales) {
          {Case{"far 1e5", 1e3f, {1e5f, -1e5f, 3e5f}}, Case{"tiny 1e-5", 1e-5f, {0, 0, 0}},
           Case{"mixed 1e-3 at 1e4", 1e-3f, {1e4f, 1e4f, -1e4f}},
           Case{"triangles of 1e-8", 5e-8f, {1e-7f, 0, 0}}}) {
-        const TriangleMesh mesh = transformed_sphere(3, c.radius, c.centre);
+        const TriangleMesh mesh = test::make_icosphere(3, c.radius, c.centre);
         Bvh bvh = Bvh::build(mesh);
         for (SimdPath p : test::supported_simd_paths()) {
             bvh.set_simd_path(p);

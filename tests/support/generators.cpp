@@ -52,6 +52,13 @@ std::vector<SimdPath> supported_simd_paths() {
     return out;
 }
 
+TriangleMesh make_icosphere(int level, float radius, const Vec3& centre) {
+    TriangleMesh m = make_icosphere(level);
+    for (Vec3& v : m.vertices)
+        v = centre + v * radius;
+    return m;
+}
+
 TriangleMesh make_random_triangles(std::uint64_t seed, std::size_t count) {
     std::mt19937_64 rng(seed);
     TriangleMesh m;

@@ -15,6 +15,8 @@ namespace tritrace::test {
 /// A closed icosphere of radius 1 at the origin, subdivided `level` times (20 * 4^level
 /// triangles), every edge shared by exactly two triangles. Vertices are pushed onto the sphere.
 TriangleMesh make_icosphere(int level);
+/// The same sphere with radius `radius` around `centre` (each vertex centre + v * radius).
+TriangleMesh make_icosphere(int level, float radius, const Vec3& centre);
 
 /// `count` random triangles with corners in [-1, 1]^3 (some long and thin).
 TriangleMesh make_random_triangles(std::uint64_t seed, std::size_t count);
