@@ -416,6 +416,10 @@ int main(int argc, char** argv) {
         std::unique_ptr<EmbreeScene> em;
         for (int k = 0; k < (opt.build_only ? 7 : 3); ++k) {
             with_thread_limit(max_threads, [&] {
+                // The previous round's tree is freed first, outside the timing, as Embree's
+                // scene is (em.reset() below); freeing it after the build had put the unmapping
+                // of its 100+ MiB inside tritrace's time.
+                bvh.reset();
                 Timer timer;
                 bvh = std::make_unique<Bvh>(Bvh::build(*mesh, opt.build));
                 tt_build.push_back(timer.elapsed_ms());
