@@ -129,11 +129,18 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
         throw std::length_error("Bvh::build: too many triangles");
     // Boxes of the triangles that can be hit, in parallel; degenerate ones are left out.
     const std::size_t n = mesh.triangle_count();
-    LargeVector<detail::PrimRef> refs(n);
-    std::atomic<bool> any_degenerate{false}, bad_index{false};
+    LargeVector<detail::PrimRef> refs;
+    // Room for pre-splitting's pieces, so that adding them moves nothing (pages of the room
+    // that stays unused are never touched).
+    if (config.quality == BuildQuality::Medium && config.presplit_budget > 0)
+        refs.reserve(n + static_cast<std::size_t>(double(config.presplit_budget) * double(n)) + 1);
+    refs.resize(n);
+    std::atomic<bool> any_degenerate{false}, any_sliver{false}, bad_index{false};
+    const detail::PresplitTest presplit = detail::PresplitTest::from_sample(
+        mesh, config.quality == BuildQuality::Medium && config.presplit_budget > 0);
     const std::size_t vertices = mesh.vertex_count();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-        bool degenerate = false;
+        bool degenerate = false, slivers = false;
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
             // The indices are checked here rather than in a serial pass of their own (mesh
             // .validate(), which then names the first bad triangle).
@@ -144,25 +151,35 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
             }
             const auto c = mesh.corners(i);
             const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
-            // pad_ marks the ones to leave out: no ray can hit a degenerate triangle.
+            // The mark: degenerate ones are left out (no ray can hit them), long diagonal
+            // slivers pre-split.
             const bool skip = is_degenerate(c[0], c[1], c[2]);
+            const bool sliver = !skip && presplit.wants(c, lo, hi);
             refs[i] = {{lo.x, lo.y, lo.z},
                        static_cast<std::uint32_t>(i),
                        {hi.x, hi.y, hi.z},
-                       skip ? 1u : 0u};
+                       skip     ? detail::kMarkDegenerate
+                       : sliver ? detail::kMarkSliver
+                                : 0u};
             degenerate |= skip;
+            slivers |= sliver;
         }
         if (degenerate)
             any_degenerate.store(true, std::memory_order_relaxed);
+        if (slivers)
+            any_sliver.store(true, std::memory_order_relaxed);
     });
     if (bad_index)
         mesh.validate(); // throws, naming the triangle
     if (any_degenerate)  // a serial pass over all references, only where it is needed
-        refs.erase(std::remove_if(refs.begin(), refs.end(),
-                                  [](const detail::PrimRef& r) { return r.pad_ != 0; }),
+        refs.erase(std::remove_if(
+                       refs.begin(), refs.end(),
+                       [](const detail::PrimRef& r) { return r.mark == detail::kMarkDegenerate; }),
                    refs.end());
 
     const std::size_t left_out = n - refs.size();
+    if (any_sliver) // (clears the marks)
+        detail::presplit_refs(refs, mesh, config.presplit_budget);
     const double prep_ms = timer.elapsed_ms();
     detail::Bvh2 bvh2 = detail::build_sah_bvh2(refs, config, &mesh);
     LargeVector<detail::PrimRef>().swap(refs); // the tree keeps the ids: free the pages now

@@ -13,6 +13,8 @@
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
+#include <cmath>
+#include <functional>
 #include <limits>
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -102,6 +104,45 @@ struct alignas(16) Box4 {
         }
     }
 };
+
+/// The box of the part of triangle `r.id` of `mesh` with lo <= x_a <= hi, within r's box: the
+/// corners and edge crossings inside the slab, widened by 2^-20 of their magnitude against
+/// the rounding of the crossings (the slab's own planes are exact). Empty when nothing is
+/// left.
+Box4 clip_triangle(const TriangleMesh& mesh, const PrimRef& r, int a, float lo, float hi) {
+    const auto v = mesh.corners(r.id);
+    Box4 out = Box4::empty();
+    auto add = [&](const Vec3& p) {
+        const float c[4] = {p.x, p.y, p.z, 0};
+        out.extend(c, c);
+    };
+    for (int i = 0; i < 3; ++i) {
+        const Vec3 p = v[i], q = v[(i + 1) % 3];
+        if (p[a] >= lo && p[a] <= hi)
+            add(p);
+        for (const float plane : {lo, hi}) {
+            if ((p[a] < plane) == (q[a] < plane) || p[a] == q[a])
+                continue;
+            const float t = (plane - p[a]) / (q[a] - p[a]);
+            Vec3 c = p + (q - p) * t;
+            c[a] = plane;
+            add(c);
+        }
+    }
+    if (out.lo[0] > out.hi[0])
+        return out;
+    for (int k = 0; k < 3; ++k) {
+        const float m = std::max(std::fabs(out.lo[k]), std::fabs(out.hi[k]));
+        const float pad = m * (1.0f / (1 << 20)) + std::numeric_limits<float>::min();
+        out.lo[k] = std::max(out.lo[k] - pad, r.lo[k]);
+        out.hi[k] = std::min(out.hi[k] + pad, r.hi[k]);
+    }
+    out.lo[a] = std::max(out.lo[a], lo);
+    out.hi[a] = std::min(out.hi[a], hi);
+    if (out.lo[0] > out.hi[0] || out.lo[1] > out.hi[1] || out.lo[2] > out.hi[2])
+        return Box4::empty();
+    return out;
+}
 
 /// Object bins per axis. A bin's box is kept as (-lo, hi), 8 floats, so one max (a 256-bit one
 /// with AVX2) extends it; lanes 3 and 7 are unused.
@@ -553,43 +594,8 @@ public:
         }
     };
 
-    /// The box of the part of triangle `r.id` with lo <= x_a <= hi, within r's box: the
-    /// corners and edge crossings inside the slab, widened by 2^-20 of their magnitude against
-    /// the rounding of the crossings (the slab's own planes are exact). Empty when nothing is
-    /// left.
     Box4 clip(const PrimRef& r, int a, float lo, float hi) const {
-        const auto v = mesh_->corners(r.id);
-        Box4 out = Box4::empty();
-        auto add = [&](const Vec3& p) {
-            const float c[4] = {p.x, p.y, p.z, 0};
-            out.extend(c, c);
-        };
-        for (int i = 0; i < 3; ++i) {
-            const Vec3 p = v[i], q = v[(i + 1) % 3];
-            if (p[a] >= lo && p[a] <= hi)
-                add(p);
-            for (const float plane : {lo, hi}) {
-                if ((p[a] < plane) == (q[a] < plane) || p[a] == q[a])
-                    continue;
-                const float t = (plane - p[a]) / (q[a] - p[a]);
-                Vec3 c = p + (q - p) * t;
-                c[a] = plane;
-                add(c);
-            }
-        }
-        if (out.lo[0] > out.hi[0])
-            return out;
-        for (int k = 0; k < 3; ++k) {
-            const float m = std::max(std::fabs(out.lo[k]), std::fabs(out.hi[k]));
-            const float pad = m * (1.0f / (1 << 20)) + std::numeric_limits<float>::min();
-            out.lo[k] = std::max(out.lo[k] - pad, r.lo[k]);
-            out.hi[k] = std::min(out.hi[k] + pad, r.hi[k]);
-        }
-        out.lo[a] = std::max(out.lo[a], lo);
-        out.hi[a] = std::min(out.hi[a], hi);
-        if (out.lo[0] > out.hi[0] || out.lo[1] > out.hi[1] || out.lo[2] > out.hi[2])
-            return Box4::empty();
-        return out;
+        return clip_triangle(*mesh_, r, a, lo, hi);
     }
 
     SpatialSplit find_spatial_split(std::size_t b, std::size_t e, const Box4& box) const {
@@ -1124,6 +1130,192 @@ public:
 };
 
 } // namespace
+
+// ---- pre-splitting ----------------------------------------------------------------------------
+
+namespace {
+
+// A split must leave at most kPresplitMaxGain of the box area, or the piece stays whole.
+constexpr float kPresplitMaxGain = 0.7f;
+// At most kPresplitMaxPieces pieces per triangle: with 16, the engine of bench/ put its whole
+// budget into 878 long slivers (11k pieces; its batches -3.5%), with 4 it adds 2.6k; the soup's
+// slivers get at most 3 splits either way.
+constexpr std::uint32_t kPresplitMaxPieces = 4;
+
+float half_area_of(const PrimRef& r) {
+    const float dx = r.hi[0] - r.lo[0], dy = r.hi[1] - r.lo[1], dz = r.hi[2] - r.lo[2];
+    return dx * dy + dy * dz + dz * dx;
+}
+
+/// Splits `r` into at most `max_pieces` pieces, each time the largest at the middle of its
+/// longest axis, into `out`; returns the number of pieces (1: left whole).
+std::uint32_t split_ref(const TriangleMesh& mesh, const PrimRef& r, std::uint32_t max_pieces,
+                        PrimRef* out) {
+    out[0] = r;
+    std::uint32_t count = 1;
+    std::uint32_t final_mask = 0; // pieces that no split improves
+    while (count < max_pieces) {
+        int best = -1;
+        float best_area = -1;
+        for (std::uint32_t j = 0; j < count; ++j)
+            if (!(final_mask >> j & 1u) && half_area_of(out[j]) > best_area) {
+                best = static_cast<int>(j);
+                best_area = half_area_of(out[j]);
+            }
+        if (best < 0)
+            break;
+        const PrimRef piece = out[best];
+        int a = 0;
+        for (int k = 1; k < 3; ++k)
+            if (piece.hi[k] - piece.lo[k] > piece.hi[a] - piece.lo[a])
+                a = k;
+        const float plane = 0.5f * (piece.lo[a] + piece.hi[a]);
+        const float inf = std::numeric_limits<float>::infinity();
+        const Box4 l = clip_triangle(mesh, piece, a, -inf, plane);
+        const Box4 h = clip_triangle(mesh, piece, a, plane, inf);
+        auto with_box = [&](const Box4& b) {
+            PrimRef p = piece;
+            for (int k = 0; k < 3; ++k) {
+                p.lo[k] = b.lo[k];
+                p.hi[k] = b.hi[k];
+            }
+            return p;
+        };
+        const bool ok = l.lo[0] <= l.hi[0] && h.lo[0] <= h.hi[0] &&
+                        l.half_area() + h.half_area() <= kPresplitMaxGain * best_area;
+        if (!ok) {
+            final_mask |= 1u << best;
+            continue;
+        }
+        out[best] = with_box(l);
+        out[count++] = with_box(h);
+    }
+    return count;
+}
+
+} // namespace
+
+PresplitTest PresplitTest::from_sample(const TriangleMesh& mesh, bool on) {
+    PresplitTest t;
+    const std::size_t n = mesh.triangle_count(), vertices = mesh.vertex_count();
+    if (!on || n == 0)
+        return t;
+    const std::size_t step = std::max<std::size_t>(1, n / 16384);
+    std::vector<float> sample;
+    for (std::size_t i = 0; i < n; i += step) {
+        const auto& tri = mesh.triangles[i];
+        if (tri[0] >= vertices || tri[1] >= vertices || tri[2] >= vertices)
+            continue; // the preparing pass reports it
+        const auto c = mesh.corners(i);
+        const Vec3 d = max(max(c[0], c[1]), c[2]) - min(min(c[0], c[1]), c[2]);
+        sample.push_back(d.x * d.y + d.y * d.z + d.z * d.x);
+    }
+    if (sample.empty())
+        return t;
+    std::nth_element(sample.begin(), sample.begin() + sample.size() / 2, sample.end());
+    t.min_area = 2.0f * sample[sample.size() / 2];
+    return t;
+}
+
+std::size_t presplit_refs(LargeVector<PrimRef>& refs, const TriangleMesh& mesh, float budget) {
+    const std::size_t n = refs.size();
+    const std::size_t allowed =
+        budget > 0 ? static_cast<std::size_t>(double(budget) * double(n)) : 0;
+    // The candidates, in reference order (blocks gathered in parallel, joined in order).
+    struct Candidate {
+        std::uint32_t ref;
+        float area;
+    };
+    constexpr std::size_t kBlock = 1 << 14;
+    const std::size_t blocks = (n + kBlock - 1) / kBlock;
+    std::vector<std::vector<Candidate>> found(blocks);
+    tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
+        for (std::size_t i = b * kBlock; i < std::min(n, (b + 1) * kBlock); ++i)
+            if (refs[i].mark == kMarkSliver) {
+                refs[i].mark = 0;
+                if (allowed > 0)
+                    found[b].push_back({static_cast<std::uint32_t>(i), half_area_of(refs[i])});
+            }
+    });
+    std::vector<Candidate> cands;
+    for (const auto& f : found)
+        cands.insert(cands.end(), f.begin(), f.end());
+    if (cands.empty())
+        return 0;
+    // Splits per candidate: floor(beta * area) (at most kPresplitMaxPieces - 1), the largest
+    // beta whose total stays within the budget (Karras and Aila 2013 share a budget this way).
+    auto splits = [&](double beta, const Candidate& c) {
+        return static_cast<std::uint32_t>(
+            std::min<double>(std::floor(beta * double(c.area)), kPresplitMaxPieces - 1));
+    };
+    auto total = [&](double beta) {
+        return tbb::parallel_reduce(
+            tbb::blocked_range<std::size_t>(0, cands.size(), 4096), std::size_t(0),
+            [&](const tbb::blocked_range<std::size_t>& r, std::size_t acc) {
+                for (std::size_t i = r.begin(); i < r.end(); ++i)
+                    acc += splits(beta, cands[i]);
+                return acc;
+            },
+            std::plus<>());
+    };
+    // The search runs on a fixed sample of the candidates (passes over all of them cost the
+    // soup's build 20 ms), then steps down until the whole total fits.
+    const std::size_t every = std::max<std::size_t>(1, cands.size() / 32768);
+    std::vector<Candidate> sample;
+    for (std::size_t i = 0; i < cands.size(); i += every)
+        sample.push_back(cands[i]);
+    auto sample_total = [&](double beta) {
+        std::size_t acc = 0;
+        for (const Candidate& c : sample)
+            acc += splits(beta, c);
+        return acc * every;
+    };
+    float smallest = cands[0].area;
+    for (const Candidate& c : cands)
+        smallest = std::min(smallest, c.area);
+    double lo = 0, hi = double(kPresplitMaxPieces) / double(smallest);
+    if (sample_total(hi) > allowed) {
+        for (int it = 0; it < 24; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (sample_total(mid) <= allowed ? lo : hi) = mid;
+        }
+    } else {
+        lo = hi;
+    }
+    while (lo > 0 && total(lo) > allowed)
+        lo *= 0.99;
+    const double beta = lo;
+    // Split in parallel, each candidate into its slots of `scratch` (as many as it may have
+    // pieces); the first piece replaces the reference, the others go after the n references,
+    // in candidate order (fewer where a piece could not be split usefully).
+    std::vector<std::uint32_t> with_splits;
+    std::vector<std::size_t> slot;
+    std::size_t slots = 0;
+    for (std::uint32_t c = 0; c < cands.size(); ++c)
+        if (const std::uint32_t k = splits(beta, cands[c]); k > 0) {
+            with_splits.push_back(c);
+            slot.push_back(slots);
+            slots += k + 1;
+        }
+    LargeVector<PrimRef> scratch(slots);
+    std::vector<std::uint32_t> pieces(with_splits.size());
+    tbb::parallel_for(std::size_t(0), with_splits.size(), [&](std::size_t k) {
+        const Candidate& c = cands[with_splits[k]];
+        pieces[k] = split_ref(mesh, refs[c.ref], splits(beta, c) + 1, scratch.data() + slot[k]);
+    });
+    std::size_t extra = 0;
+    for (std::uint32_t p : pieces)
+        extra += p - 1;
+    refs.resize(n + extra);
+    std::size_t at = n;
+    for (std::size_t k = 0; k < with_splits.size(); ++k) {
+        const PrimRef* part = scratch.data() + slot[k];
+        refs[cands[with_splits[k]].ref] = part[0];
+        for (std::uint32_t j = 1; j < pieces[k]; ++j)
+            refs[at++] = part[j];
+    }
+    return extra;
+}
 
 Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config,
                     const TriangleMesh* mesh) {

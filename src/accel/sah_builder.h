@@ -7,7 +7,9 @@
 #include <tritrace/geometry/mesh.h>
 #include <tritrace/math/aabb.h>
 
+#include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -18,10 +20,13 @@ struct PrimRef {
     float lo[3];
     std::uint32_t id;
     float hi[3];
-    std::uint32_t pad_;
+    std::uint32_t mark; ///< of the preparing pass (kMarkDegenerate, kMarkSliver); 0 in the builder
 
     float centroid2(int axis) const { return lo[axis] + hi[axis]; } ///< twice the centre
 };
+
+constexpr std::uint32_t kMarkDegenerate = 1; ///< left out: no ray can hit it
+constexpr std::uint32_t kMarkSliver = 2;     ///< a pre-splitting candidate (PresplitTest)
 
 /// A binary node. Inner nodes have count == 0 and children `first` (left) and `first + 1`
 /// (right); leaves have count > 0 and own refs [first, first + count).
@@ -55,5 +60,35 @@ struct Bvh2 {
 /// part. `refs` then grows by at most a quarter; runs between leaves may be left unused.
 Bvh2 build_sah_bvh2(LargeVector<PrimRef>& refs, const BvhBuildConfig& config,
                     const TriangleMesh* mesh = nullptr);
+
+/// Pre-splitting (BuildQuality::Medium): references whose box is far larger than their triangle
+/// (long diagonal slivers) and than most boxes are cut into up to 4 pieces before the build,
+/// each with the box of its clipped part (as the spatial splits' pieces). Karras and Aila 2013,
+/// "Fast Parallel Construction of High-Quality Bounding Volume Hierarchies", share a budget of
+/// extra references the same way, by box area.
+///
+/// Which triangles qualify: the preparing pass marks them kMarkSliver by wants().
+struct PresplitTest {
+    float min_area = std::numeric_limits<float>::infinity(); ///< box half-area to exceed
+
+    /// min_area from a fixed sample of the mesh's boxes (twice their median); none qualify
+    /// when `on` is false.
+    static PresplitTest from_sample(const TriangleMesh& mesh, bool on);
+    /// A box more than 32 times its triangle's area (not a well-shaped or axis-aligned
+    /// triangle) and larger than min_area (a small sliver among large boxes changes nothing).
+    bool wants(const std::array<Vec3, 3>& c, const Vec3& lo, const Vec3& hi) const {
+        const Vec3 d = hi - lo;
+        const float box = d.x * d.y + d.y * d.z + d.z * d.x;
+        if (!(box > min_area) || !(box < std::numeric_limits<float>::infinity()))
+            return false;
+        const Vec3 n = cross(c[1] - c[0], c[2] - c[0]); // |n| = twice the area
+        return box * box > 32.0f * 32.0f * 0.25f * dot(n, n);
+    }
+};
+
+/// Cuts the references marked kMarkSliver (and clears every mark), adding at most `budget`
+/// times refs.size() references after the original ones; each piece keeps its triangle's id.
+/// Deterministic. Returns the number of references added.
+std::size_t presplit_refs(LargeVector<PrimRef>& refs, const TriangleMesh& mesh, float budget);
 
 } // namespace tritrace::detail

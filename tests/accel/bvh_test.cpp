@@ -327,7 +327,20 @@ TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
             for (int lane = 0; lane < 4; ++lane)
                 ASSERT_EQ(a.packets()[i].prim[lane], other->packets()[i].prim[lane]);
     }
-    // Every leaf's box (in its parent) holds the corners of its triangles.
+    // Every leaf's box (in its parent) holds the corners of its triangles, or, for a triangle
+    // that pre-splitting cut into pieces in several leaves, overlaps the triangle's box.
+    std::vector<int> leaves_of(mesh.triangle_count(), 0);
+    for (const Bvh8Node& n : a.nodes())
+        for (int k = 0; k < 8; ++k)
+            if (!n.child[k].empty() && n.child[k].is_leaf()) {
+                std::set<std::uint32_t> here;
+                for (std::uint32_t p = 0; p < n.child[k].packet_count(); ++p)
+                    for (std::uint32_t prim : a.packets()[n.child[k].first_packet() + p].prim)
+                        if (prim != kInvalidPrim)
+                            here.insert(prim);
+                for (std::uint32_t prim : here)
+                    ++leaves_of[prim];
+            }
     std::size_t placed = 0;
     for (const Bvh8Node& n : a.nodes())
         for (int k = 0; k < 8; ++k) {
@@ -339,7 +352,16 @@ TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
                     if (pk.prim[lane] == kInvalidPrim)
                         continue;
                     ++placed;
-                    for (const Vec3& v : mesh.corners(pk.prim[lane]))
+                    const auto c = mesh.corners(pk.prim[lane]);
+                    if (leaves_of[pk.prim[lane]] > 1) {
+                        const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
+                        for (int axis = 0; axis < 3; ++axis) {
+                            ASSERT_LE(n.lo(axis, k), hi[axis]);
+                            ASSERT_GE(n.hi(axis, k), lo[axis]);
+                        }
+                        continue;
+                    }
+                    for (const Vec3& v : c)
                         for (int axis = 0; axis < 3; ++axis) {
                             ASSERT_GE(v[axis], n.lo(axis, k));
                             ASSERT_LE(v[axis], n.hi(axis, k));
@@ -1350,20 +1372,11 @@ TriangleMesh long_slivers(std::uint64_t seed, std::size_t count) {
     return m;
 }
 
-TEST(Bvh, SpatialSplitsDuplicateReferencesAndStayExact) {
-    TriangleMesh mesh = long_slivers(5, 400);
-    const TriangleMesh sphere = test::make_icosphere(3);
-    test::append_mesh(mesh, sphere, 0.4f);
-    BvhBuildConfig high;
-    high.quality = BuildQuality::High;
-    Bvh bvh = Bvh::build(mesh, high);
-    const Bvh medium = Bvh::build(mesh);
-    const BvhStats hs = bvh.stats(), ms = medium.stats();
-    EXPECT_GT(hs.triangles, mesh.triangle_count()) << "some triangles are split";
-    EXPECT_LE(hs.triangles, mesh.triangle_count() * 5 / 4) << "within the 25% budget";
-    EXPECT_EQ(ms.triangles, mesh.triangle_count());
-    EXPECT_LT(hs.sah_cost, 0.95 * ms.sah_cost);
-
+/// `bvh` over `mesh` (slivers around the closed `sphere`, scaled by 0.4) against the oracle on
+/// every path, watertight through the sphere, after a refit and after a save and load: what
+/// every build that splits references must keep. Moves `mesh`'s vertices.
+void expect_split_build_exact(Bvh& bvh, TriangleMesh& mesh, const TriangleMesh& sphere,
+                              const std::string& file) {
     const BruteForce<WatertightKernel, float> oracle(mesh);
     std::vector<Ray> rays = test::make_random_rays(6, 4000);
     for (std::size_t i = 0; i < 200; ++i) // from inside the sphere: through the split planes
@@ -1398,12 +1411,54 @@ TEST(Bvh, SpatialSplitsDuplicateReferencesAndStayExact) {
     for (std::size_t i = 0; i < rays.size(); i += 3)
         expect_same_hit(bvh.intersect(rays[i]), moved.intersect(rays[i]), i);
     // Save and load round trip.
-    const std::string path = TT_BINARY_DIR "/spatial_split_test.bvh";
+    const std::string path = TT_BINARY_DIR "/" + file;
     ASSERT_TRUE(bvh.save(path));
     auto loaded = Bvh::load(path, mesh);
     ASSERT_TRUE(loaded);
     for (std::size_t i = 0; i < rays.size(); i += 7)
         expect_same_hit(loaded->intersect(rays[i]), moved.intersect(rays[i]), i);
+}
+
+TEST(Bvh, SpatialSplitsDuplicateReferencesAndStayExact) {
+    TriangleMesh mesh = long_slivers(5, 400);
+    const TriangleMesh sphere = test::make_icosphere(3);
+    test::append_mesh(mesh, sphere, 0.4f);
+    BvhBuildConfig high, objects;
+    high.quality = BuildQuality::High;
+    objects.presplit_budget = 0; // Medium with object splits only
+    Bvh bvh = Bvh::build(mesh, high);
+    const Bvh medium = Bvh::build(mesh, objects);
+    const BvhStats hs = bvh.stats(), ms = medium.stats();
+    EXPECT_GT(hs.triangles, mesh.triangle_count()) << "some triangles are split";
+    EXPECT_LE(hs.triangles, mesh.triangle_count() * 5 / 4) << "within the 25% budget";
+    EXPECT_EQ(ms.triangles, mesh.triangle_count());
+    EXPECT_LT(hs.sah_cost, 0.95 * ms.sah_cost);
+    expect_split_build_exact(bvh, mesh, sphere, "spatial_split_test.bvh");
+}
+
+TEST(Bvh, PresplitsCutLongSliversWithinTheBudgetAndStayExact) {
+    TriangleMesh mesh = long_slivers(5, 400);
+    const TriangleMesh sphere = test::make_icosphere(3);
+    test::append_mesh(mesh, sphere, 0.4f);
+    BvhBuildConfig objects;
+    objects.presplit_budget = 0;
+    Bvh bvh = Bvh::build(mesh); // Medium, pre-splitting by default
+    const BvhStats ps = bvh.stats(), os = Bvh::build(mesh, objects).stats();
+    EXPECT_GT(ps.triangles, mesh.triangle_count()) << "some slivers are cut";
+    EXPECT_LE(ps.triangles, mesh.triangle_count() + mesh.triangle_count() / 10)
+        << "within the 10% budget";
+    EXPECT_EQ(os.triangles, mesh.triangle_count());
+    EXPECT_LT(ps.sah_cost, 0.95 * os.sah_cost);
+    // The same build whatever the thread count.
+    std::optional<Bvh> one;
+    with_thread_limit(1, [&] { one.emplace(Bvh::build(mesh)); });
+    ASSERT_EQ(one->packets().size(), bvh.packets().size());
+    for (std::size_t i = 0; i < bvh.packets().size(); ++i)
+        for (int lane = 0; lane < 4; ++lane)
+            ASSERT_EQ(one->packets()[i].prim[lane], bvh.packets()[i].prim[lane]);
+    // Well-shaped triangles are never cut.
+    EXPECT_EQ(Bvh::build(sphere).stats().triangles, sphere.triangle_count());
+    expect_split_build_exact(bvh, mesh, sphere, "presplit_test.bvh");
 }
 
 TEST(Scene, AllHitsAndContainmentCountSplitTrianglesOnce) {

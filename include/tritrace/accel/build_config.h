@@ -8,7 +8,8 @@
 
 namespace tritrace {
 
-/// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16, High 64
+/// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16 and
+/// pre-splitting (presplit_budget below), High 64
 /// and spatial splits (SBVH: triangles split at bin planes where children would overlap, up to
 /// 25% more references). High builds 10-20x slower than Medium and pays off on scenes of long or
 /// overlapping triangles (docs/benchmarks.md).
@@ -23,6 +24,12 @@ struct BvhBuildConfig {
     /// way: fewer children leave slots empty. For measuring narrower trees (docs/benchmarks.md,
     /// "Node width"); 8 is fastest with the SIMD walks.
     std::size_t max_children = 8;
+    /// Medium quality only: before the build, long diagonal slivers whose boxes are far larger
+    /// than their triangles and than most boxes are cut into pieces with tighter boxes, adding
+    /// at most this fraction of the triangle count in references (0 turns it off). The soup of
+    /// bench/ traces 1.05-1.09x faster with 0.1 and stores 10% more references; scenes of
+    /// well-shaped triangles get no pieces (docs/benchmarks.md, "Pre-splitting").
+    float presplit_budget = 0.1f;
     /// SAH cost of visiting a node, relative to one triangle test.
     float traversal_cost = 1.0f;
     /// Use the CPU's SIMD extensions (AVX2) where the builder has code for them. The tree is the
