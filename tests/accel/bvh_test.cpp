@@ -352,16 +352,17 @@ TEST(Bvh, LargeBuildsGiveOneTreeForAnyThreadCountOrBinningCode) {
                     if (pk.prim[lane] == kInvalidPrim)
                         continue;
                     ++placed;
-                    const auto c = mesh.corners(pk.prim[lane]);
+                    const auto corners = mesh.corners(pk.prim[lane]);
                     if (leaves_of[pk.prim[lane]] > 1) {
-                        const Vec3 lo = min(min(c[0], c[1]), c[2]), hi = max(max(c[0], c[1]), c[2]);
+                        const Vec3 lo = min(min(corners[0], corners[1]), corners[2]),
+                                   hi = max(max(corners[0], corners[1]), corners[2]);
                         for (int axis = 0; axis < 3; ++axis) {
                             ASSERT_LE(n.lo(axis, k), hi[axis]);
                             ASSERT_GE(n.hi(axis, k), lo[axis]);
                         }
                         continue;
                     }
-                    for (const Vec3& v : c)
+                    for (const Vec3& v : corners)
                         for (int axis = 0; axis < 3; ++axis) {
                             ASSERT_GE(v[axis], n.lo(axis, k));
                             ASSERT_LE(v[axis], n.hi(axis, k));
