@@ -144,6 +144,16 @@ Box4 clip_triangle(const TriangleMesh& mesh, const PrimRef& r, int a, float lo, 
     return out;
 }
 
+/// `r` (its triangle) with the box of a clipped part of it.
+PrimRef with_clipped_box(const PrimRef& r, const Box4& box) {
+    PrimRef out = r;
+    for (int k = 0; k < 3; ++k) {
+        out.lo[k] = box.lo[k];
+        out.hi[k] = box.hi[k];
+    }
+    return out;
+}
+
 /// Object bins per axis. A bin's box is kept as (-lo, hi), 8 floats, so one max (a 256-bit one
 /// with AVX2) extends it; lanes 3 and 7 are unused.
 struct Bins {
@@ -688,14 +698,7 @@ public:
             } else { // straddles the plane: a reference to each part
                 const float inf = std::numeric_limits<float>::infinity();
                 const Box4 l = clip(r, a, -inf, s.plane), h = clip(r, a, s.plane, inf);
-                auto with_box = [&](const Box4& box) {
-                    PrimRef out = r;
-                    for (int k = 0; k < 3; ++k) {
-                        out.lo[k] = box.lo[k];
-                        out.hi[k] = box.hi[k];
-                    }
-                    return out;
-                };
+                auto with_box = [&](const Box4& box) { return with_clipped_box(r, box); };
                 const bool has_l = l.lo[0] <= l.hi[0], has_h = h.lo[0] <= h.hi[0];
                 if (has_l)
                     left.push_back(with_box(l));
@@ -1173,14 +1176,7 @@ std::uint32_t split_ref(const TriangleMesh& mesh, const PrimRef& r, std::uint32_
         const float inf = std::numeric_limits<float>::infinity();
         const Box4 l = clip_triangle(mesh, piece, a, -inf, plane);
         const Box4 h = clip_triangle(mesh, piece, a, plane, inf);
-        auto with_box = [&](const Box4& b) {
-            PrimRef p = piece;
-            for (int k = 0; k < 3; ++k) {
-                p.lo[k] = b.lo[k];
-                p.hi[k] = b.hi[k];
-            }
-            return p;
-        };
+        auto with_box = [&](const Box4& b) { return with_clipped_box(piece, b); };
         const bool ok = l.lo[0] <= l.hi[0] && h.lo[0] <= h.hi[0] &&
                         l.half_area() + h.half_area() <= kPresplitMaxGain * best_area;
         if (!ok) {
