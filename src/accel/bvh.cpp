@@ -129,15 +129,15 @@ Bvh Bvh::build(const TriangleMesh& mesh, const BvhBuildConfig& config) {
         throw std::length_error("Bvh::build: too many triangles");
     // Boxes of the triangles that can be hit, in parallel; degenerate ones are left out.
     const std::size_t n = mesh.triangle_count();
+    const bool presplitting = config.quality == BuildQuality::Medium && config.presplit_budget > 0;
     LargeVector<detail::PrimRef> refs;
     // Room for pre-splitting's pieces, so that adding them moves nothing (pages of the room
     // that stays unused are never touched).
-    if (config.quality == BuildQuality::Medium && config.presplit_budget > 0)
+    if (presplitting)
         refs.reserve(n + static_cast<std::size_t>(double(config.presplit_budget) * double(n)) + 1);
     refs.resize(n);
     std::atomic<bool> any_degenerate{false}, any_sliver{false}, bad_index{false};
-    const detail::PresplitTest presplit = detail::PresplitTest::from_sample(
-        mesh, config.quality == BuildQuality::Medium && config.presplit_budget > 0);
+    const detail::PresplitTest presplit = detail::PresplitTest::from_sample(mesh, presplitting);
     const std::size_t vertices = mesh.vertex_count();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
         bool degenerate = false, slivers = false;

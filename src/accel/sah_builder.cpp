@@ -698,12 +698,11 @@ public:
             } else { // straddles the plane: a reference to each part
                 const float inf = std::numeric_limits<float>::infinity();
                 const Box4 l = clip(r, a, -inf, s.plane), h = clip(r, a, s.plane, inf);
-                auto with_box = [&](const Box4& box) { return with_clipped_box(r, box); };
                 const bool has_l = l.lo[0] <= l.hi[0], has_h = h.lo[0] <= h.hi[0];
                 if (has_l)
-                    left.push_back(with_box(l));
+                    left.push_back(with_clipped_box(r, l));
                 if (has_h)
-                    right.push_back(with_box(h));
+                    right.push_back(with_clipped_box(r, h));
                 if (!has_l && !has_h) // cannot happen for a real part; keep it whole
                     (r.lo[a] + r.hi[a] <= 2 * s.plane ? left : right).push_back(r);
             }
@@ -1145,9 +1144,8 @@ constexpr float kPresplitMaxGain = 0.7f;
 // slivers get at most 3 splits either way.
 constexpr std::uint32_t kPresplitMaxPieces = 4;
 
-float half_area_of(const PrimRef& r) {
-    const float dx = r.hi[0] - r.lo[0], dy = r.hi[1] - r.lo[1], dz = r.hi[2] - r.lo[2];
-    return dx * dy + dy * dz + dz * dx;
+Aabb box_of(const PrimRef& r) {
+    return {{r.lo[0], r.lo[1], r.lo[2]}, {r.hi[0], r.hi[1], r.hi[2]}};
 }
 
 /// Splits `r` into at most `max_pieces` pieces, each time the largest at the middle of its
@@ -1160,31 +1158,29 @@ std::uint32_t split_ref(const TriangleMesh& mesh, const PrimRef& r, std::uint32_
     while (count < max_pieces) {
         int best = -1;
         float best_area = -1;
-        for (std::uint32_t j = 0; j < count; ++j)
-            if (!(final_mask >> j & 1u) && half_area_of(out[j]) > best_area) {
+        for (std::uint32_t j = 0; j < count; ++j) {
+            const float area = box_of(out[j]).half_area();
+            if (!(final_mask >> j & 1u) && area > best_area) {
                 best = static_cast<int>(j);
-                best_area = half_area_of(out[j]);
+                best_area = area;
             }
+        }
         if (best < 0)
             break;
         const PrimRef piece = out[best];
-        int a = 0;
-        for (int k = 1; k < 3; ++k)
-            if (piece.hi[k] - piece.lo[k] > piece.hi[a] - piece.lo[a])
-                a = k;
+        const int a = box_of(piece).largest_axis();
         const float plane = 0.5f * (piece.lo[a] + piece.hi[a]);
         const float inf = std::numeric_limits<float>::infinity();
         const Box4 l = clip_triangle(mesh, piece, a, -inf, plane);
         const Box4 h = clip_triangle(mesh, piece, a, plane, inf);
-        auto with_box = [&](const Box4& b) { return with_clipped_box(piece, b); };
         const bool ok = l.lo[0] <= l.hi[0] && h.lo[0] <= h.hi[0] &&
                         l.half_area() + h.half_area() <= kPresplitMaxGain * best_area;
         if (!ok) {
             final_mask |= 1u << best;
             continue;
         }
-        out[best] = with_box(l);
-        out[count++] = with_box(h);
+        out[best] = with_clipped_box(piece, l);
+        out[count++] = with_clipped_box(piece, h);
     }
     return count;
 }
@@ -1203,8 +1199,7 @@ PresplitTest PresplitTest::from_sample(const TriangleMesh& mesh, bool on) {
         if (tri[0] >= vertices || tri[1] >= vertices || tri[2] >= vertices)
             continue; // the preparing pass reports it
         const auto c = mesh.corners(i);
-        const Vec3 d = max(max(c[0], c[1]), c[2]) - min(min(c[0], c[1]), c[2]);
-        sample.push_back(d.x * d.y + d.y * d.z + d.z * d.x);
+        sample.push_back(Aabb{min(min(c[0], c[1]), c[2]), max(max(c[0], c[1]), c[2])}.half_area());
     }
     if (sample.empty())
         return t;
@@ -1230,7 +1225,8 @@ std::size_t presplit_refs(LargeVector<PrimRef>& refs, const TriangleMesh& mesh, 
             if (refs[i].mark == kMarkSliver) {
                 refs[i].mark = 0;
                 if (allowed > 0)
-                    found[b].push_back({static_cast<std::uint32_t>(i), half_area_of(refs[i])});
+                    found[b].push_back(
+                        {static_cast<std::uint32_t>(i), box_of(refs[i]).half_area()});
             }
     });
     std::vector<Candidate> cands;

@@ -77,8 +77,7 @@ struct PresplitTest {
     /// A box more than 32 times its triangle's area (not a well-shaped or axis-aligned
     /// triangle) and larger than min_area (a small sliver among large boxes changes nothing).
     bool wants(const std::array<Vec3, 3>& c, const Vec3& lo, const Vec3& hi) const {
-        const Vec3 d = hi - lo;
-        const float box = d.x * d.y + d.y * d.z + d.z * d.x;
+        const float box = Aabb{lo, hi}.half_area();
         if (!(box > min_area) || !(box < std::numeric_limits<float>::infinity()))
             return false;
         const Vec3 n = cross(c[1] - c[0], c[2] - c[0]); // |n| = twice the area

@@ -1420,36 +1420,47 @@ void expect_split_build_exact(Bvh& bvh, TriangleMesh& mesh, const TriangleMesh& 
         expect_same_hit(loaded->intersect(rays[i]), moved.intersect(rays[i]), i);
 }
 
+/// Long slivers around a closed sphere of radius 0.4 (for expect_split_build_exact).
+struct SliverScene {
+    TriangleMesh mesh, sphere;
+};
+SliverScene slivers_around_sphere() {
+    SliverScene s{long_slivers(5, 400), test::make_icosphere(3)};
+    test::append_mesh(s.mesh, s.sphere, 0.4f);
+    return s;
+}
+
+/// `split`, a build of `mesh` that splits references, stores more references than triangles,
+/// at most `budget` more, and its SAH cost is 5% below Medium's with object splits only.
+void expect_useful_splits(const Bvh& split, const TriangleMesh& mesh, std::size_t budget) {
+    BvhBuildConfig objects;
+    objects.presplit_budget = 0;
+    const BvhStats ss = split.stats(), os = Bvh::build(mesh, objects).stats();
+    EXPECT_GT(ss.triangles, mesh.triangle_count()) << "some triangles are split";
+    EXPECT_LE(ss.triangles, mesh.triangle_count() + budget) << "within the budget";
+    EXPECT_EQ(os.triangles, mesh.triangle_count());
+    EXPECT_LT(ss.sah_cost, 0.95 * os.sah_cost);
+}
+
 TEST(Bvh, SpatialSplitsDuplicateReferencesAndStayExact) {
-    TriangleMesh mesh = long_slivers(5, 400);
-    const TriangleMesh sphere = test::make_icosphere(3);
-    test::append_mesh(mesh, sphere, 0.4f);
-    BvhBuildConfig high, objects;
+    // (Named references, not a structured binding: clang 14's lambdas cannot capture those.)
+    SliverScene scene = slivers_around_sphere();
+    TriangleMesh& mesh = scene.mesh;
+    const TriangleMesh& sphere = scene.sphere;
+    BvhBuildConfig high;
     high.quality = BuildQuality::High;
-    objects.presplit_budget = 0; // Medium with object splits only
     Bvh bvh = Bvh::build(mesh, high);
-    const Bvh medium = Bvh::build(mesh, objects);
-    const BvhStats hs = bvh.stats(), ms = medium.stats();
-    EXPECT_GT(hs.triangles, mesh.triangle_count()) << "some triangles are split";
-    EXPECT_LE(hs.triangles, mesh.triangle_count() * 5 / 4) << "within the 25% budget";
-    EXPECT_EQ(ms.triangles, mesh.triangle_count());
-    EXPECT_LT(hs.sah_cost, 0.95 * ms.sah_cost);
+    expect_useful_splits(bvh, mesh, mesh.triangle_count() / 4); // the 25% budget
     expect_split_build_exact(bvh, mesh, sphere, "spatial_split_test.bvh");
 }
 
 TEST(Bvh, PresplitsCutLongSliversWithinTheBudgetAndStayExact) {
-    TriangleMesh mesh = long_slivers(5, 400);
-    const TriangleMesh sphere = test::make_icosphere(3);
-    test::append_mesh(mesh, sphere, 0.4f);
-    BvhBuildConfig objects;
-    objects.presplit_budget = 0;
-    Bvh bvh = Bvh::build(mesh); // Medium, pre-splitting by default
-    const BvhStats ps = bvh.stats(), os = Bvh::build(mesh, objects).stats();
-    EXPECT_GT(ps.triangles, mesh.triangle_count()) << "some slivers are cut";
-    EXPECT_LE(ps.triangles, mesh.triangle_count() + mesh.triangle_count() / 10)
-        << "within the 10% budget";
-    EXPECT_EQ(os.triangles, mesh.triangle_count());
-    EXPECT_LT(ps.sah_cost, 0.95 * os.sah_cost);
+    // (Named references, not a structured binding: clang 14's lambdas cannot capture those.)
+    SliverScene scene = slivers_around_sphere();
+    TriangleMesh& mesh = scene.mesh;
+    const TriangleMesh& sphere = scene.sphere;
+    Bvh bvh = Bvh::build(mesh);                                  // Medium, pre-splitting by default
+    expect_useful_splits(bvh, mesh, mesh.triangle_count() / 10); // the 10% budget
     // The same build whatever the thread count.
     std::optional<Bvh> one;
     with_thread_limit(1, [&] { one.emplace(Bvh::build(mesh)); });
