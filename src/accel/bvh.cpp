@@ -212,7 +212,8 @@ detail::BvhView Bvh::traversal_view() const noexcept {
             root_.bits,
             hints_.beam_limit,
             {hints_.center[0], hints_.center[1], hints_.center[2]},
-            hints_.radius};
+            hints_.radius,
+            static_cast<int>(incoherent_)};
 }
 
 Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {
@@ -303,8 +304,10 @@ Bvh::RefitResult Bvh::refit(const TriangleMesh& mesh) {
     // can be hit now, only a new tree gives the moved mesh's hits.
     if (misses_hittable_triangles(mesh)) {
         const SimdPath path = path_;
+        const IncoherentRays incoherent = incoherent_;
         *this = build(mesh, config_);
         path_ = path;
+        incoherent_ = incoherent;
         return RefitResult::Rebuilt;
     }
     tbb::parallel_for(

@@ -20,6 +20,8 @@ struct BvhView {
     float beam_limit;
     float center[3]; ///< of the root box
     float radius;    ///< half the root box's diagonal
+    /// IncoherentRays as an int: 0 auto, 1 streams, 2 walks.
+    int incoherent;
 };
 
 /// The node an inner reference's bits point at (NodeRef::inner).

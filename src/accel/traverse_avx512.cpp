@@ -971,7 +971,8 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
 /// that still cannot be one (a ray with t_min < 0, say) take the AVX2 file's 8-ray packets for
 /// their closest hits; all other rays are gathered, a thousand at a time, into octant streams
 /// (traverse_x86.h), which measured 1.35-1.6x the single-ray rate on the benchmark's shadow
-/// rays and 1.03-1.57x on its diffuse bounces.
+/// rays and 1.03-1.57x on its diffuse bounces, or for their closest hits into interleaved
+/// single-ray walks where those are faster (trace_incoherent: 1.25-1.4x on the terrain).
 template <class Ops>
 void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::size_t count,
                         Query q) {
@@ -1003,7 +1004,9 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
         }
         for (; i < end; ++i) // the last few rays
             rest[n_rest++] = static_cast<std::uint32_t>(i - c);
-        if (n_rest)
+        if (n_rest && q == Query::Closest)
+            trace_incoherent<StreamOps, Ops>(bvh, rays + c, hits + c, rest, n_rest);
+        else if (n_rest)
             trace_streams<StreamOps>(bvh, rays + c, hits + c, rest, n_rest, q);
     }
 }

@@ -358,6 +358,62 @@ inline void store_hit(Hit* out, const float tuv[3], std::uint32_t prim) {
     __builtin_memcpy(out, b, 16);
 }
 
+/// Closest hits of rays[ids[0..n)] by kWalks single-ray walks that take turns, one step (a node
+/// or a leaf) each: a walk's next node or leaf is prefetched when its step ends and loads while
+/// the other walks take theirs. Each ray's walk is trace_one's, so are its hits. (Where the rays
+/// wait on memory, such as diffuse bounces in a 2M-triangle terrain, this ran 1.25-1.4x the
+/// rate of walking them one after another; where the tree stays in cache, 0.7-0.9x.)
+template <class Ops>
+void trace_walks(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
+                 std::size_t n) {
+    constexpr int kWalks = 8;
+    Walker<Ops> w[kWalks];
+    typename Ops::RayRegs regs[kWalks];
+    std::uint32_t ray_of[kWalks];
+    bool robust[kWalks];
+    std::size_t next = 0;
+    // Starts the next ray that does not miss at once in walk k; false when none is left.
+    auto begin = [&](int k) {
+        while (next < n) {
+            const std::uint32_t i = ids[next++];
+            float r[8];
+            __builtin_memcpy(r, &rays[i], sizeof r);
+            if (w[k].start(bvh, r, regs[k])) {
+                ray_of[k] = i;
+                robust[k] = !(w[k].pre.t_min >= 0);
+                prefetch_ref(bvh, w[k].ref);
+                return true;
+            }
+            float tuv[3];
+            std::uint32_t prim;
+            w[k].finish(tuv, prim);
+            store_hit(&hits[i], tuv, prim);
+        }
+        return false;
+    };
+    unsigned live = 0;
+    for (int k = 0; k < kWalks; ++k)
+        if (begin(k))
+            live |= 1u << k;
+    while (live) {
+        for (int k = 0; k < kWalks; ++k) {
+            if (!((live >> k) & 1))
+                continue;
+            if (robust[k] ? w[k].template step<false, false, true>(bvh, nullptr, regs[k])
+                          : w[k].template step<false, false, false>(bvh, nullptr, regs[k])) {
+                prefetch_ref(bvh, w[k].ref);
+                continue;
+            }
+            float tuv[3];
+            std::uint32_t prim;
+            w[k].finish(tuv, prim);
+            store_hit(&hits[ray_of[k]], tuv, prim);
+            if (!begin(k))
+                live &= ~(1u << k);
+        }
+    }
+}
+
 template <class Ops>
 Hit trace_single(const BvhView& bvh, const Ray& ray, Query q) {
     float r[8];

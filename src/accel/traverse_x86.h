@@ -1109,6 +1109,84 @@ void trace_streams(const BvhView& bvh, const Ray* rays, Hit* hits, const std::ui
             flush(o);
 }
 
+/// Picks, for one thread, how its incoherent closest-hit rays are traced (IncoherentRays::Auto),
+/// by timing both ways on the thread's own chunks of such rays (those of at least kMinRays).
+///  * A probe takes four chunks: streams, walks, walks, streams, each timed by the time-stamp
+///    counter. That order cancels, to first order, the drift of the rays' cost from chunk to
+///    chunk (neighbouring chunks hold neighbouring pixels' rays) and the gain of a chunk from
+///    its predecessor's nodes still in cache.
+///  * Its verdict is walks when they cost at least 5% fewer cycles per ray. The choice changes
+///    when two probes in a row say so: one slow chunk (an interrupt, a page fault) does not
+///    switch it.
+///  * After a verdict that agrees with the choice the next probe comes four times as late (up
+///    to kMaxPeriod chunks), after one that does not it comes soon (kMinPeriod): the loser
+///    costs 2 chunks in 1024 once settled, and a new choice is confirmed quickly.
+///  * The first probe waits kWarmUp chunks, so that the tree's first touches do not count.
+/// Both ways give the same hits, so the choice (which depends on timing) changes only the speed.
+/// Measured on the benchmark's diffuse bounces: streams win on the scenes of up to 1.3M
+/// triangles (1.1-2x on the soup, the engine and the bunny, whose trees are tested more than
+/// fetched), walks on the 2M-triangle terrain (1.35x) and the sphereflake (1.02-1.05x), whose
+/// rays wait on memory.
+struct IncoherentChooser {
+    static constexpr unsigned kWarmUp = 8, kProbe = 4, kMinPeriod = 16, kMaxPeriod = 1024;
+    static constexpr std::size_t kMinRays = 64;
+    const void* tree = nullptr; ///< the nodes of the tree these figures are for
+    unsigned chunk = 0;         ///< chunks since the last probe began
+    unsigned next = kWarmUp;    ///< `chunk` at which the next probe begins
+    unsigned period = kMinPeriod;
+    unsigned long long cycles[2] = {0, 0}, rays[2] = {0, 0}; ///< streams, walks in the probe
+    bool walks = false;                                      ///< the choice
+    bool verdict = false;                                    ///< of the last probe
+};
+thread_local IncoherentChooser incoherent_chooser;
+
+/// Closest hits of rays[ids[0..n)] (incoherent rays of one chunk) by octant streams or
+/// interleaved walks, as bvh.incoherent asks (0: chosen by IncoherentChooser).
+template <class StreamOps, class WalkOps>
+void trace_incoherent(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
+                      std::size_t n) {
+    auto trace = [&](bool walks) {
+        if (walks)
+            trace_walks<WalkOps>(bvh, rays, hits, ids, n);
+        else
+            trace_streams<StreamOps>(bvh, rays, hits, ids, n, Query::Closest);
+    };
+    if (bvh.incoherent != 0) {
+        trace(bvh.incoherent == 2);
+        return;
+    }
+    IncoherentChooser& c = incoherent_chooser;
+    if (c.tree != bvh.nodes)
+        c = IncoherentChooser{bvh.nodes};
+    if (n < IncoherentChooser::kMinRays || c.chunk < c.next) {
+        c.chunk += n >= IncoherentChooser::kMinRays;
+        trace(c.walks);
+        return;
+    }
+    const unsigned k = c.chunk++ - c.next; // the probe's k-th chunk
+    const int way = k == 1 || k == 2;      // streams, walks, walks, streams
+    const unsigned long long t0 = __builtin_ia32_rdtsc();
+    trace(way == 1);
+    c.cycles[way] += __builtin_ia32_rdtsc() - t0;
+    c.rays[way] += n;
+    if (k + 1 < IncoherentChooser::kProbe)
+        return;
+    // Cycles per ray, compared by cross-multiplying.
+    const double streams = static_cast<double>(c.cycles[0]) * static_cast<double>(c.rays[1]),
+                 walks = static_cast<double>(c.cycles[1]) * static_cast<double>(c.rays[0]);
+    const bool verdict = walks < 0.95 * streams;
+    if (verdict == c.verdict)
+        c.walks = verdict;
+    c.verdict = verdict;
+
+    c.period = verdict != c.walks                             ? IncoherentChooser::kMinPeriod
+               : c.period < IncoherentChooser::kMaxPeriod / 4 ? 4 * c.period
+                                                              : IncoherentChooser::kMaxPeriod;
+    c.chunk = 0;
+    c.next = c.period;
+    c.cycles[0] = c.cycles[1] = c.rays[0] = c.rays[1] = 0;
+}
+
 /// Eight rays' closest hits as one packet when the rays are coherent; false, with nothing
 /// traced, otherwise.
 template <class Ops>
@@ -1150,7 +1228,8 @@ inline bool similar_directions(const Ray& a, const Ray& b) {
 
 /// A batch: closest hits of groups of 8 consecutive coherent rays go through trace_packet8, of
 /// other groups with similar directions through single-ray walks; the other rays are gathered,
-/// a thousand at a time, into octant streams. (Any-hit rays all take
+/// a thousand at a time, into octant streams or interleaved walks (trace_incoherent) for their
+/// closest hits, into octant streams for any hit. (Any-hit rays all take
 /// streams: 1.1-1.6x the 8-ray packets on the benchmark's shadow rays, all but its smallest
 /// scene, where they are 10-15% slower; a beam limit like the AVX-512 path's did not find that
 /// case without losing elsewhere.)
@@ -1178,6 +1257,9 @@ void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::si
             }
         for (; i < end; ++i)
             rest[n_rest++] = static_cast<std::uint32_t>(i - c);
-        trace_streams<Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
+        if (q == Query::Closest)
+            trace_incoherent<Ops, Ops>(bvh, rays + c, hits + c, rest, n_rest);
+        else
+            trace_streams<Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
     }
 }

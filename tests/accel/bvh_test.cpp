@@ -66,24 +66,45 @@ void expect_same_hit(const Hit& got, const Hit& want, std::size_t ray) {
     }
 }
 
-/// Every SIMD path of `bvh` against the oracle's hits `want`: single rays, closest-hit and
-/// any-hit batches, and occluded(). With `skip_infinite`, rays whose oracle hit has t = +inf
-/// (t overflowed: which of the hits there is nearest is moot) are left out.
+/// Each way the batch API may trace incoherent closest-hit rays; Auto last, so that a test
+/// leaves a Bvh as it was built.
+constexpr IncoherentRays kIncoherentWays[] = {IncoherentRays::Streams, IncoherentRays::Walks,
+                                              IncoherentRays::Auto};
+
+const char* to_string(IncoherentRays way) {
+    return way == IncoherentRays::Streams ? "streams"
+           : way == IncoherentRays::Walks ? "walks"
+                                          : "auto";
+}
+
+/// Every SIMD path of `bvh` against the oracle's hits `want`: single rays, closest-hit batches
+/// (by each way of tracing incoherent rays) and any-hit batches, and occluded(). With
+/// `skip_infinite`, rays whose oracle hit has t = +inf (t overflowed: which of the hits there
+/// is nearest is moot) are left out.
 void expect_every_path_matches(Bvh& bvh, const std::vector<Ray>& rays, const std::vector<Hit>& want,
                                bool skip_infinite = false) {
+    auto skipped = [&](std::size_t i) {
+        return skip_infinite && want[i].found() && !std::isfinite(want[i].t);
+    };
     for (SimdPath p : supported_paths()) {
         SCOPED_TRACE(to_string(p));
         bvh.set_simd_path(p);
         std::vector<Hit> closest(rays.size()), any(rays.size());
-        bvh.intersect(rays, closest, Query::Closest);
         bvh.intersect(rays, any, Query::AnyHit);
         for (std::size_t i = 0; i < rays.size(); ++i) {
-            if (skip_infinite && want[i].found() && !std::isfinite(want[i].t))
+            if (skipped(i))
                 continue;
             expect_same_hit(bvh.intersect(rays[i]), want[i], i);
-            expect_same_hit(closest[i], want[i], i);
             EXPECT_EQ(bvh.occluded(rays[i]), want[i].found()) << "ray " << i;
             EXPECT_EQ(any[i].found(), want[i].found()) << "ray " << i;
+        }
+        for (IncoherentRays way : kIncoherentWays) {
+            SCOPED_TRACE(to_string(way));
+            bvh.set_incoherent_rays(way);
+            bvh.intersect(rays, closest, Query::Closest);
+            for (std::size_t i = 0; i < rays.size(); ++i)
+                if (!skipped(i))
+                    expect_same_hit(closest[i], want[i], i);
         }
     }
 }
@@ -630,15 +651,72 @@ TEST(Bvh, IncoherentBatchesWithTiedDirectionComponentsMatchSingleRays) {
             expect_same_hit(bvh.intersect(rays[i]), want[i], i);
             ASSERT_EQ(bvh.occluded(rays[i]), want[i].found());
         }
-        for (std::size_t n : {rays.size(), std::size_t{13}, std::size_t{7}}) {
-            const std::span<const Ray> batch(rays.data(), n);
-            std::vector<Hit> closest(n), any(n);
-            bvh.intersect(batch, closest, Query::Closest);
-            bvh.intersect(batch, any, Query::AnyHit);
-            for (std::size_t i = 0; i < n; ++i) {
-                SCOPED_TRACE(std::string(to_string(p)) + " ray " + std::to_string(i));
-                expect_same_hit(closest[i], want[i], i);
-                ASSERT_EQ(any[i].found(), want[i].found());
+        for (std::size_t n : {rays.size(), std::size_t{13}, std::size_t{7}})
+            for (IncoherentRays way : kIncoherentWays) {
+                bvh.set_incoherent_rays(way);
+                const std::span<const Ray> batch(rays.data(), n);
+                std::vector<Hit> closest(n), any(n);
+                bvh.intersect(batch, closest, Query::Closest);
+                bvh.intersect(batch, any, Query::AnyHit);
+                for (std::size_t i = 0; i < n; ++i) {
+                    SCOPED_TRACE(std::string(to_string(p)) + " " + to_string(way) + " ray " +
+                                 std::to_string(i));
+                    expect_same_hit(closest[i], want[i], i);
+                    ASSERT_EQ(any[i].found(), want[i].found());
+                }
+            }
+    }
+}
+
+TEST(Bvh, IncoherentClosestHitsAreTheSameByStreamsWalksAndTheTimedChoice) {
+    // Diffuse-like rays (random directions from points on and around the surfaces, some with
+    // t_min < 0, some invalid, some finite segments), many chunks of them, so that the
+    // Auto choice probes both ways and may switch between them within one batch: whichever
+    // way traced a ray, its closest hit must be the scalar single-ray one bit for bit, on
+    // every path, for one thread and many, and for batch sizes that leave a few rays over.
+    TriangleMesh mesh = test::make_icosphere(4);
+    test::append_mesh(mesh, test::make_random_triangles(3, 2000));
+    Bvh bvh = Bvh::build(mesh);
+    Bvh reference = Bvh::build(mesh);
+    reference.set_simd_path(SimdPath::Scalar);
+    std::vector<Ray> rays = test::make_random_rays(17, 60000);
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        if (i % 2 == 0) // from close to the sphere, as bounces start
+            rays[i].org =
+                rays[i].org * (0.2f / std::max(1e-3f, std::sqrt(dot(rays[i].org, rays[i].org))));
+        if (i % 211 == 0)
+            rays[i].t_min = -0.25f;
+        if (i % 307 == 0)
+            rays[i].dir.x = std::numeric_limits<float>::quiet_NaN();
+        if (i % 13 == 0)
+            rays[i].t_max = 0.3f;
+    }
+    std::vector<Hit> want(rays.size());
+    std::size_t found = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        want[i] = reference.intersect(rays[i]);
+        found += want[i].found();
+    }
+    EXPECT_GT(found, rays.size() / 4);
+    EXPECT_LT(found, rays.size());
+    for (SimdPath p : supported_paths()) {
+        bvh.set_simd_path(p);
+        for (IncoherentRays way : kIncoherentWays) {
+            bvh.set_incoherent_rays(way);
+            for (unsigned threads : {1u, 0u}) {
+                SCOPED_TRACE(std::string(to_string(p)) + " " + to_string(way) + " threads " +
+                             std::to_string(threads));
+                for (std::size_t n : {rays.size(), std::size_t{1029}}) {
+                    std::vector<Hit> got(n);
+                    with_thread_limit(threads, [&] {
+                        parallel_for(n, 4096, [&](std::size_t b, std::size_t e) {
+                            bvh.intersect(std::span<const Ray>(rays.data() + b, e - b),
+                                          std::span<Hit>(got.data() + b, e - b));
+                        });
+                    });
+                    for (std::size_t i = 0; i < n; ++i)
+                        expect_same_hit(got[i], want[i], i);
+                }
             }
         }
     }

@@ -28,6 +28,21 @@ enum class SimdPath { Scalar, Avx2, Avx512 };
 constexpr std::string_view to_string(SimdPath p) noexcept {
     return p == SimdPath::Scalar ? "scalar" : p == SimdPath::Avx2 ? "avx2" : "avx512";
 }
+/// How the batch API traces the closest hits of incoherent rays (diffuse bounces: rays that do
+/// not form coherent groups). Either way gives the same hits; only the speed differs.
+enum class IncoherentRays {
+    /// Each thread times both ways on its batches now and then and keeps the faster (the
+    /// default: streams win where the tree is tested more than fetched, walks where the rays
+    /// wait on memory).
+    Auto,
+    /// Octant streams: rays of one octant walk the tree together, each node loaded once for
+    /// all the rays that enter it.
+    Streams,
+    /// Eight single-ray walks taking turns a step at a time, so that each walk's next node or
+    /// leaf loads while the others work.
+    Walks,
+};
+
 /// True when this build contains the path and this CPU can run it.
 bool simd_path_supported(SimdPath path) noexcept;
 /// The fastest supported path, unless the environment variable TT_SIMD names another
@@ -114,6 +129,10 @@ public:
     SimdPath simd_path() const noexcept { return path_; }
     /// Chooses the traversal code; throws std::invalid_argument if it is not supported here.
     void set_simd_path(SimdPath path);
+    IncoherentRays incoherent_rays() const noexcept { return incoherent_; }
+    /// Chooses how batches trace incoherent closest-hit rays (the x86 paths; the portable one
+    /// walks every ray alone).
+    void set_incoherent_rays(IncoherentRays way) noexcept { incoherent_ = way; }
 
     /// 64-bit hash (hash_bytes, core/hash.h) of the mesh's vertex and triangle counts, vertices
     /// and triangles, as stored by save().
@@ -137,6 +156,7 @@ private:
     std::uint64_t mesh_hash_ = 0;
     std::uint32_t triangle_count_ = 0; ///< of the mesh built from, degenerate ones included
     SimdPath path_ = default_simd_path();
+    IncoherentRays incoherent_ = IncoherentRays::Auto;
     BvhBuildConfig config_;      ///< of the build, without its progress callback (refit)
     std::uint32_t left_out_ = 0; ///< triangles not in the tree; kUnknown after load()
     static constexpr std::uint32_t kUnknown = 0xFFFFFFFFu;
