@@ -7,6 +7,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <limits>
@@ -43,6 +44,8 @@ public:
         out_ = &out;
         if (b_.nodes.empty())
             return out;
+        plan_.resize(b_.nodes.size()); // (not cleared: only the nodes reached are set)
+        solve(0, 0);
         // The top kTopLevels levels of wide nodes are made here; each inner child below them is
         // a task. Tasks are counted in parallel (wide nodes, leaves, packets), their runs placed
         // one after another behind the top's, and made in parallel straight into place: the
@@ -131,25 +134,11 @@ private:
             ++at.leaf;
             return ref;
         }
-        // Open the largest inner child until all slots are used or only leaves remain.
-        std::uint32_t kids[8] = {n.first, n.first + 1};
-        int count = 2;
-        while (count < max_children_) {
-            int best = -1;
-            float best_area = -1;
-            for (int i = 0; i < count; ++i) {
-                const Bvh2Node& c = b_.nodes[kids[i]];
-                if (!c.is_leaf() && c.half_area() > best_area) {
-                    best = i;
-                    best_area = c.half_area();
-                }
-            }
-            if (best < 0)
-                break;
-            const Bvh2Node& opened = b_.nodes[kids[best]];
-            kids[best] = opened.first;
-            kids[count++] = opened.first + 1;
-        }
+        std::uint32_t kids[8];
+        int count = 0;
+        const int k = static_cast<int>((plan_[bvh2_index] >> 24) & 7u);
+        roots(n.first, k, kids, count);
+        roots(n.first + 1, max_children_ - k, kids, count);
         const std::uint32_t index = at.node++;
         if constexpr (M == Mode::Count) {
             for (int i = 0; i < count; ++i)
@@ -200,7 +189,81 @@ private:
         }
     }
 
+    /// Least SAH costs of a subtree as at most 1..8 children of one wide node.
+    struct Costs {
+        float s[8];
+    };
+    /// The choices behind them, 3 bits each: bits 3(j-1).. the slots that subtree i, given j
+    /// slots, gives its left child (0: the subtree is one child); bits 24..26 the same for
+    /// subtree i as a wide node of max_children_ slots.
+    static unsigned split_of(std::uint32_t plan, int j) { return (plan >> (3 * (j - 1))) & 7u; }
+
+    /// The collapse's plan: which BVH2 nodes become the children of each wide node, so that
+    /// the tree's SAH cost (node and packet tests; BvhStats::sah_cost) is least, by dynamic
+    /// programming over the binary tree (Ylitie, Karras and Laine 2017, "Efficient Incoherent
+    /// Ray Traversal on GPUs Through Compressed Wide BVHs", without their leaf merging).
+    Costs solve(std::uint32_t i, int depth) {
+        const Bvh2Node& n = b_.nodes[i];
+        const int m = max_children_;
+        if (m < 2 || m > 8)
+            __builtin_unreachable(); // (clamped by the constructor)
+        Costs c;
+        if (n.is_leaf()) {
+            for (int j = 0; j < 8; ++j)
+                c.s[j] = n.half_area() * static_cast<float>((n.count + 3) / 4);
+            plan_[i] = 0;
+            return c;
+        }
+        Costs l, r;
+        if (depth < 8)
+            tbb::parallel_invoke([&] { l = solve(n.first, depth + 1); },
+                                 [&] { r = solve(n.first + 1, depth + 1); });
+        else {
+            l = solve(n.first, depth + 1);
+            r = solve(n.first + 1, depth + 1);
+        }
+        float dist[9];
+        unsigned arg[9];
+        for (int j = 2; j <= m; ++j) {
+            dist[j] = std::numeric_limits<float>::infinity();
+            arg[j] = 1;
+            for (int k = 1; k < j; ++k) {
+                const float cost = l.s[k - 1] + r.s[j - k - 1];
+                if (cost < dist[j]) {
+                    dist[j] = cost;
+                    arg[j] = static_cast<unsigned>(k);
+                }
+            }
+        }
+        std::uint32_t plan = arg[m] << 24;
+        c.s[0] = n.half_area() + dist[m];
+        unsigned last = 0;
+        for (int j = 2; j <= 8; ++j) {
+            if (j <= m && dist[j] < c.s[j - 2]) {
+                c.s[j - 1] = dist[j];
+                last = arg[j];
+            } else {
+                c.s[j - 1] = c.s[j - 2];
+            }
+            plan |= last << (3 * (j - 1));
+        }
+        plan_[i] = plan;
+        return c;
+    }
+    /// Appends the BVH2 nodes that subtree i becomes as j children of one wide node.
+    void roots(std::uint32_t i, int j, std::uint32_t* out, int& count) const {
+        const unsigned k = split_of(plan_[i], j);
+        if (k == 0) {
+            out[count++] = i;
+            return;
+        }
+        const Bvh2Node& n = b_.nodes[i];
+        roots(n.first, static_cast<int>(k), out, count);
+        roots(n.first + 1, j - static_cast<int>(k), out, count);
+    }
+
     Bvh2& b_;
+    LargeVector<std::uint32_t> plan_; ///< solve()'s choices, per BVH2 node reached
     const TriangleMesh& mesh_;
     const int max_children_;
     WideBvh* out_ = nullptr;

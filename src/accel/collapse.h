@@ -18,8 +18,8 @@ struct WideBvh {
     NodeRef root;
 };
 
-/// Collapses `bvh2` into 8-wide nodes, greedily opening the
-/// child with the largest surface area until `max_children` (clamped to 2..8) slots are used. Nodes
+/// Collapses `bvh2` into wide nodes of at most `max_children` (clamped to 2..8) children, chosen
+/// by dynamic programming so that the tree's SAH cost (BvhStats::sah_cost) is least. Nodes
 /// are numbered in depth-first pre-order (a parent before its children) within the top two wide
 /// levels and within each subtree below them, the subtrees in order after the top; so the layout
 /// depends only on the tree, not on the threads that made it. Consumes `bvh2`: its nodes are freed
