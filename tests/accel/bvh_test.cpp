@@ -1537,8 +1537,10 @@ TEST(Bvh, PresplitsCutLongSliversWithinTheBudgetAndStayExact) {
     SliverScene scene = slivers_around_sphere();
     TriangleMesh& mesh = scene.mesh;
     const TriangleMesh& sphere = scene.sphere;
-    Bvh bvh = Bvh::build(mesh);                                  // Medium, pre-splitting by default
-    expect_useful_splits(bvh, mesh, mesh.triangle_count() / 10); // the 10% budget
+    Bvh bvh = Bvh::build(mesh); // Medium, pre-splitting by default
+    const auto budget = static_cast<std::size_t>(double(BvhBuildConfig{}.presplit_budget) *
+                                                 double(mesh.triangle_count())); // the default
+    expect_useful_splits(bvh, mesh, budget);
     // The same build whatever the thread count.
     std::optional<Bvh> one;
     with_thread_limit(1, [&] { one.emplace(Bvh::build(mesh)); });

@@ -27,9 +27,10 @@ struct BvhBuildConfig {
     /// Medium quality only: before the build, long diagonal slivers whose boxes are far larger
     /// than their triangles and than most boxes are cut into pieces with tighter boxes, adding
     /// at most this fraction of the triangle count in references (0 turns it off). The soup of
-    /// bench/ traces 1.05-1.09x faster with 0.1 and stores 10% more references; scenes of
+    /// bench/ traces 1.05-1.09x faster with 0.1 than without, and 1.06-1.09x faster again with
+    /// 0.2, storing 20% more references (57.8 bytes per triangle, Embree 60.1); scenes of
     /// well-shaped triangles get no pieces (docs/benchmarks.md, "Pre-splitting").
-    float presplit_budget = 0.1f;
+    float presplit_budget = 0.2f;
     /// SAH cost of visiting a node, relative to one triangle test.
     float traversal_cost = 1.0f;
     /// Use the CPU's SIMD extensions (AVX2) where the builder has code for them. The tree is the
