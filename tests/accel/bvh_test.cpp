@@ -600,6 +600,17 @@ TEST(Bvh, CoherentBatchesOfExtremeDirectionsMatchSingleRays) {
     EXPECT_GT(found, base.size()); // the sphere fills part of every image
 }
 
+/// A build of `mesh`, and a second one on the scalar path whose single-ray hits are the
+/// reference for the batch paths.
+struct BvhAndReference {
+    Bvh bvh, reference;
+};
+BvhAndReference build_with_scalar_reference(const TriangleMesh& mesh) {
+    BvhAndReference b{Bvh::build(mesh), Bvh::build(mesh)};
+    b.reference.set_simd_path(SimdPath::Scalar);
+    return b;
+}
+
 TEST(Bvh, IncoherentBatchesWithTiedDirectionComponentsMatchSingleRays) {
     // Directions whose components tie in magnitude (the watertight test's dominant axis is
     // the first of equals as setup_ray takes it), are -0, tiny or zero, in an order with no
@@ -610,9 +621,8 @@ TEST(Bvh, IncoherentBatchesWithTiedDirectionComponentsMatchSingleRays) {
     // the comparisons and signs (setup_ray_sse), the scalar path by arithmetic (set_shear).
     TriangleMesh mesh = test::make_icosphere(3);
     test::append_mesh(mesh, test::make_random_triangles(11, 300));
-    Bvh bvh = Bvh::build(mesh);
-    Bvh reference = Bvh::build(mesh);
-    reference.set_simd_path(SimdPath::Scalar);
+    BvhAndReference built = build_with_scalar_reference(mesh);
+    Bvh &bvh = built.bvh, &reference = built.reference;
     const BruteForce<WatertightKernel, float> oracle(mesh);
     const float values[] = {1.0f, -1.0f, 0.5f, -0.5f, 0.0f, -0.0f, 1e-31f, -1e-40f, 2.0f};
     std::mt19937_64 rng(5);
@@ -676,9 +686,8 @@ TEST(Bvh, IncoherentClosestHitsAreTheSameByStreamsWalksAndTheTimedChoice) {
     // every path, for one thread and many, and for batch sizes that leave a few rays over.
     TriangleMesh mesh = test::make_icosphere(4);
     test::append_mesh(mesh, test::make_random_triangles(3, 2000));
-    Bvh bvh = Bvh::build(mesh);
-    Bvh reference = Bvh::build(mesh);
-    reference.set_simd_path(SimdPath::Scalar);
+    BvhAndReference built = build_with_scalar_reference(mesh);
+    Bvh &bvh = built.bvh, &reference = built.reference;
     std::vector<Ray> rays = test::make_random_rays(17, 60000);
     for (std::size_t i = 0; i < rays.size(); ++i) {
         if (i % 2 == 0) // from close to the sphere, as bounces start
