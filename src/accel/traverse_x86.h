@@ -1178,7 +1178,6 @@ void trace_incoherent(const BvhView& bvh, const Ray* rays, Hit* hits, const std:
     if (verdict == c.verdict)
         c.walks = verdict;
     c.verdict = verdict;
-
     c.period = verdict != c.walks                             ? IncoherentChooser::kMinPeriod
                : c.period < IncoherentChooser::kMaxPeriod / 4 ? 4 * c.period
                                                               : IncoherentChooser::kMaxPeriod;
