@@ -213,7 +213,7 @@ detail::BvhView Bvh::traversal_view() const noexcept {
             hints_.beam_limit,
             {hints_.center[0], hints_.center[1], hints_.center[2]},
             hints_.radius,
-            static_cast<int>(incoherent_)};
+            incoherent_};
 }
 
 Hit Bvh::intersect(const Ray& ray, Query q) const noexcept {

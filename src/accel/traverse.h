@@ -18,10 +18,9 @@ struct BvhView {
     /// Coherent-packet hints (Bvh::traversal_hints): a 16-ray packet goes through one frustum
     /// walk when its beam is at most `beam_limit` wide across the scene (0: never).
     float beam_limit;
-    float center[3]; ///< of the root box
-    float radius;    ///< half the root box's diagonal
-    /// IncoherentRays as an int: 0 auto, 1 streams, 2 walks.
-    int incoherent;
+    float center[3];           ///< of the root box
+    float radius;              ///< half the root box's diagonal
+    IncoherentRays incoherent; ///< Bvh::incoherent_rays()
 };
 
 /// The node an inner reference's bits point at (NodeRef::inner).

@@ -1004,10 +1004,8 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
         }
         for (; i < end; ++i) // the last few rays
             rest[n_rest++] = static_cast<std::uint32_t>(i - c);
-        if (n_rest && q == Query::Closest)
-            trace_incoherent<StreamOps, Ops>(bvh, rays + c, hits + c, rest, n_rest);
-        else if (n_rest)
-            trace_streams<StreamOps>(bvh, rays + c, hits + c, rest, n_rest, q);
+        if (n_rest)
+            trace_incoherent<StreamOps, Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
     }
 }
 

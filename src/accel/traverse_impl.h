@@ -372,6 +372,12 @@ void trace_walks(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint
     std::uint32_t ray_of[kWalks];
     bool robust[kWalks];
     std::size_t next = 0;
+    auto finish = [&](int k, std::uint32_t i) { // walk k's result into hits[i]
+        float tuv[3];
+        std::uint32_t prim;
+        w[k].finish(tuv, prim);
+        store_hit(&hits[i], tuv, prim);
+    };
     // Starts the next ray that does not miss at once in walk k; false when none is left.
     auto begin = [&](int k) {
         while (next < n) {
@@ -384,10 +390,7 @@ void trace_walks(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint
                 prefetch_ref(bvh, w[k].ref);
                 return true;
             }
-            float tuv[3];
-            std::uint32_t prim;
-            w[k].finish(tuv, prim);
-            store_hit(&hits[i], tuv, prim);
+            finish(k, i);
         }
         return false;
     };
@@ -404,10 +407,7 @@ void trace_walks(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint
                 prefetch_ref(bvh, w[k].ref);
                 continue;
             }
-            float tuv[3];
-            std::uint32_t prim;
-            w[k].finish(tuv, prim);
-            store_hit(&hits[ray_of[k]], tuv, prim);
+            finish(k, ray_of[k]);
             if (!begin(k))
                 live &= ~(1u << k);
         }

@@ -1140,19 +1140,24 @@ struct IncoherentChooser {
 };
 thread_local IncoherentChooser incoherent_chooser;
 
-/// Closest hits of rays[ids[0..n)] (incoherent rays of one chunk) by octant streams or
-/// interleaved walks, as bvh.incoherent asks (0: chosen by IncoherentChooser).
+/// Queries for rays[ids[0..n)] (incoherent rays of one chunk): any hits by octant streams,
+/// closest hits by octant streams or interleaved walks, as bvh.incoherent asks (Auto: chosen by
+/// IncoherentChooser).
 template <class StreamOps, class WalkOps>
 void trace_incoherent(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uint32_t* ids,
-                      std::size_t n) {
+                      std::size_t n, Query q) {
     auto trace = [&](bool walks) {
         if (walks)
             trace_walks<WalkOps>(bvh, rays, hits, ids, n);
         else
             trace_streams<StreamOps>(bvh, rays, hits, ids, n, Query::Closest);
     };
-    if (bvh.incoherent != 0) {
-        trace(bvh.incoherent == 2);
+    if (q == Query::AnyHit) { // (walks measured 0.6-0.9x the streams on shadow rays)
+        trace_streams<StreamOps>(bvh, rays, hits, ids, n, q);
+        return;
+    }
+    if (bvh.incoherent != IncoherentRays::Auto) {
+        trace(bvh.incoherent == IncoherentRays::Walks);
         return;
     }
     IncoherentChooser& c = incoherent_chooser;
@@ -1256,9 +1261,6 @@ void trace_range_packets(const BvhView& bvh, const Ray* rays, Hit* hits, std::si
             }
         for (; i < end; ++i)
             rest[n_rest++] = static_cast<std::uint32_t>(i - c);
-        if (q == Query::Closest)
-            trace_incoherent<Ops, Ops>(bvh, rays + c, hits + c, rest, n_rest);
-        else
-            trace_streams<Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
+        trace_incoherent<Ops, Ops>(bvh, rays + c, hits + c, rest, n_rest, q);
     }
 }

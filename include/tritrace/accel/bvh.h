@@ -28,21 +28,6 @@ enum class SimdPath { Scalar, Avx2, Avx512 };
 constexpr std::string_view to_string(SimdPath p) noexcept {
     return p == SimdPath::Scalar ? "scalar" : p == SimdPath::Avx2 ? "avx2" : "avx512";
 }
-/// How the batch API traces the closest hits of incoherent rays (diffuse bounces: rays that do
-/// not form coherent groups). Either way gives the same hits; only the speed differs.
-enum class IncoherentRays {
-    /// Each thread times both ways on its batches now and then and keeps the faster (the
-    /// default: streams win where the tree is tested more than fetched, walks where the rays
-    /// wait on memory).
-    Auto,
-    /// Octant streams: rays of one octant walk the tree together, each node loaded once for
-    /// all the rays that enter it.
-    Streams,
-    /// Eight single-ray walks taking turns a step at a time, so that each walk's next node or
-    /// leaf loads while the others work.
-    Walks,
-};
-
 /// True when this build contains the path and this CPU can run it.
 bool simd_path_supported(SimdPath path) noexcept;
 /// The fastest supported path, unless the environment variable TT_SIMD names another

@@ -73,4 +73,20 @@ struct alignas(16) TriPacket4 {
 };
 static_assert(sizeof(TriPacket4) == 160);
 
+/// How the batch API traces the closest hits of incoherent rays (diffuse bounces: rays that do
+/// not form coherent groups). Either way gives the same hits; only the speed differs. (Here
+/// rather than in bvh.h, beside the other data the per-ISA traversal code reads: BvhView.)
+enum class IncoherentRays {
+    /// Each thread times both ways on its batches now and then and keeps the faster (the
+    /// default: streams win where the tree is tested more than fetched, walks where the rays
+    /// wait on memory).
+    Auto,
+    /// Octant streams: rays of one octant walk the tree together, each node loaded once for
+    /// all the rays that enter it.
+    Streams,
+    /// Eight single-ray walks taking turns a step at a time, so that each walk's next node or
+    /// leaf loads while the others work.
+    Walks,
+};
+
 } // namespace tritrace
