@@ -213,6 +213,7 @@ detail::BvhView Bvh::traversal_view() const noexcept {
             hints_.beam_limit,
             {hints_.center[0], hints_.center[1], hints_.center[2]},
             hints_.radius,
+            hints_.leaf_overlap,
             incoherent_};
 }
 
@@ -379,14 +380,16 @@ void Bvh::update_traversal_hints() noexcept {
     // The mean largest extent of a leaf box: a coherent packet pays off while its beam is no
     // wider than a few leaves (the factor was measured on bench/compare_embree's scenes).
     constexpr float kLeavesPerBeam = 2.0f;
-    double sum = 0;
+    double sum = 0, volume = 0;
     std::size_t leaves = 0;
     Aabb root;
     for (const Bvh8Node& n : nodes_)
         for (int i = 0; i < 8; ++i)
             if (n.child[i].is_leaf() && !n.child[i].empty() && n.lo(0, i) <= n.hi(0, i)) {
-                sum += std::max(
-                    {n.hi(0, i) - n.lo(0, i), n.hi(1, i) - n.lo(1, i), n.hi(2, i) - n.lo(2, i)});
+                const double dx = n.hi(0, i) - n.lo(0, i), dy = n.hi(1, i) - n.lo(1, i),
+                             dz = n.hi(2, i) - n.lo(2, i);
+                sum += std::max({dx, dy, dz});
+                volume += dx * dy * dz;
                 ++leaves;
             }
     const Bvh8Node& r = nodes_[root_.node()];
@@ -402,6 +405,15 @@ void Bvh::update_traversal_hints() noexcept {
     if (!std::isfinite(radius))
         return;
     hints_.beam_limit = kLeavesPerBeam * static_cast<float>(sum / double(leaves));
+    // How many times over the leaves' boxes fill the root box: well below 1 for a surface
+    // (0.007-0.24 on the benchmark's meshes), 35 for a soup of long thin triangles, whose
+    // large, mostly empty leaf boxes overlap everywhere. A flat root box has no volume: 1.
+    const Vec3 e = root.extent();
+    const double root_volume = double(e.x) * double(e.y) * double(e.z);
+    const double overlap = volume / root_volume;
+    hints_.leaf_overlap = root_volume > 0 && std::isfinite(overlap) && overlap > 1
+                              ? static_cast<float>(std::min(overlap, 1e30))
+                              : 1.0f;
     hints_.center[0] = c.x;
     hints_.center[1] = c.y;
     hints_.center[2] = c.z;

@@ -18,8 +18,11 @@ struct BvhView {
     /// Coherent-packet hints (Bvh::traversal_hints): a 16-ray packet goes through one frustum
     /// walk when its beam is at most `beam_limit` wide across the scene (0: never).
     float beam_limit;
-    float center[3];           ///< of the root box
-    float radius;              ///< half the root box's diagonal
+    float center[3]; ///< of the root box
+    float radius;    ///< half the root box's diagonal
+    /// The leaf boxes' total volume over the root box's, at least 1: above 1 the leaves overlap
+    /// (a triangle soup), and any-hit packet walks pay only for proportionally narrower beams.
+    float leaf_overlap;
     IncoherentRays incoherent; ///< Bvh::incoherent_rays()
 };
 

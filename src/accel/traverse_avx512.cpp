@@ -156,7 +156,8 @@ struct Ops : X86PacketOps {
 //  * closest-hit queries with a narrow beam (at most Bvh::update_traversal_hints' beam_limit
 //    wide): a frustum walk (traverse_x86.h), where each node is tested once, against the
 //    interval hull of the group's origins and inverse directions;
-//  * wider beams (for any-hit queries up to kPacketBeam limits): a packet walk, where each child
+//  * wider beams (for any-hit queries up to kPacketBeam limits, fewer where leaves overlap): a
+//    packet walk, where each child
 //    box is tested against every ray by the single-ray box test and the rays that reach it go
 //    on together; a lone live ray finishes as a single-ray walk from where it is;
 //  * wider any-hit beams: octant streams (trace_range_groups), as packets measured slower.
@@ -172,7 +173,12 @@ struct Ops : X86PacketOps {
 constexpr int kSingleBelow = 2;
 constexpr int kSingleBelowWide = 8;
 constexpr float kWideBeam = 4.0f;
-constexpr float kPacketBeam = 1.0f; // any-hit beams wider than this many limits go to streams
+// Any-hit beams wider than kPacketBeam limits, divided by BvhView::leaf_overlap, go to streams.
+// Where leaves overlap (the soup: its leaf boxes fill the scene box 35 times over), a group's
+// rays cross different leaves, and streams win even at narrow beams (the soup's shadow rays,
+// whose groups' beams are 0.25-2 limits, gain 21-23% with all groups on streams; the surfaces'
+// overlaps, below 1, leave their choice as it was).
+constexpr float kPacketBeam = 1.0f;
 // Nodes and leaves that at most kFewLanes live lanes of a group reach are tested ray by ray
 // (each lane against the node's eight boxes at once, as a stream's rays) and four rays at a
 // time (against a packet's four triangles), instead of one pass over all sixteen lanes per box
@@ -956,7 +962,7 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     const float beam = group_beam(G, bvh);
     if (q == Query::Closest && beam <= 1.0f)
         trace_hull16(bvh, G, make_hull16(G), best);
-    else if (q == Query::AnyHit && !(beam <= kPacketBeam))
+    else if (q == Query::AnyHit && !(beam * bvh.leaf_overlap <= kPacketBeam))
         return false;
     else if (q == Query::AnyHit)
         trace_packet16<Ops, true>(bvh, rays, G, best, kSingleBelow);

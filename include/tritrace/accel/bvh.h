@@ -127,6 +127,7 @@ private:
     /// What traversal reads, with the coherent-packet hints derived from the tree.
     struct TraversalHints {
         float beam_limit = 0, center[3] = {0, 0, 0}, radius = 0;
+        float leaf_overlap = 1; ///< the leaf boxes' total volume over the root box's, >= 1
     };
     void update_traversal_hints() noexcept;
     /// True when a triangle that is not in the tree is not degenerate in `mesh`; counts the
