@@ -988,6 +988,10 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
     }
     constexpr std::size_t kChunk = 1024;
     std::uint32_t rest[kChunk];
+    // Any-hit groups whose first and last origins lie farther apart along some axis than the
+    // widest beam a packet walk takes have at least that beam (group_beam), so they go to the
+    // streams without the group's set-up.
+    const float packet_width = kPacketBeam * bvh.beam_limit / bvh.leaf_overlap;
     for (std::size_t c = 0; c < count; c += kChunk) {
         const std::size_t end = c + kChunk < count ? c + kChunk : count;
         std::size_t n_rest = 0;
@@ -996,8 +1000,12 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
             // Incoherent rays (diffuse bounces) mostly differ in octant already at the first,
             // middle or last ray: those skip the vector set-up.
             const int key = coherence_key(rays[i]);
-            const bool mixed =
-                key != coherence_key(rays[i + 7]) || key != coherence_key(rays[i + 15]);
+            bool mixed = key != coherence_key(rays[i + 7]) || key != coherence_key(rays[i + 15]);
+            if (q == Query::AnyHit && !mixed) {
+                const auto &a = rays[i].org, &b = rays[i + 15].org;
+                mixed = abs_f(b.x - a.x) > packet_width || abs_f(b.y - a.y) > packet_width ||
+                        abs_f(b.z - a.z) > packet_width;
+            }
             if (!mixed && trace_group16<Ops>(bvh, rays + i, hits + i, q))
                 continue;
             if (q == Query::Closest && !mixed)
