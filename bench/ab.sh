@@ -10,7 +10,9 @@
 # --stride K, --width W, --build-rounds N, --allow-different-hits; ab_driver --help). The shim
 # and the driver always come from this working tree, so a revision qualifies if it has the
 # library API they call (Bvh::build, Bvh::intersect, render/ray_sets.h, core/hash.h: commits
-# from 00e95a0 on). Environment such as TT_SIMD=avx2 reaches both revisions alike.
+# from 00e95a0 on). Environment such as TT_SIMD=avx2 reaches both revisions alike, and
+# TT_AB_LIGHT=sx,sy,sz moves the shadow rays' light (its offset from the scene's centre scaled
+# axis by axis: -1,1,-1 mirrors it to the other side).
 set -euo pipefail
 shopt -s inherit_errexit
 cd "$(dirname "$0")/.."

@@ -12,8 +12,10 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <memory>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <vector>
@@ -51,7 +53,18 @@ Bench* load(const char* path, int width) {
     const Camera camera(Camera::frame(b->mesh.bounds(), width, width));
     b->sets[0] = make_primary_rays(camera);
     b->sets[1] = make_secondary_rays(scene, b->sets[0], RaySetKind::Diffuse);
-    b->sets[2] = make_secondary_rays(scene, b->sets[0], RaySetKind::Shadow);
+    // TT_AB_LIGHT=sx,sy,sz scales the default light's offset from the scene's centre axis by
+    // axis (-1,1,-1: the light mirrored to the other side), for orders of work that may depend
+    // on where the shadow rays point.
+    std::optional<Vec3> light;
+    if (const char* e = std::getenv("TT_AB_LIGHT")) {
+        float sx = 1, sy = 1, sz = 1;
+        std::sscanf(e, "%f,%f,%f", &sx, &sy, &sz);
+        const Aabb bb = b->mesh.bounds();
+        const Vec3 c = bb.center(), d = default_light(bb) - c;
+        light = c + Vec3{sx * d.x, sy * d.y, sz * d.z};
+    }
+    b->sets[2] = make_secondary_rays(scene, b->sets[0], RaySetKind::Shadow, 1, light);
     return b.release();
 }
 

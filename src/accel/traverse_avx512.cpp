@@ -163,8 +163,8 @@ struct Ops : X86PacketOps {
 //  * wider any-hit beams: octant streams (trace_range_groups), as packets measured slower.
 // Leaves test each triangle against the group's live rays with exactly the single-ray watertight
 // arithmetic. A ray's closest hit is therefore the single-ray one bit for bit (the minimum over
-// a superset of the same genuine hits; ties go to the lower id); any-hit queries find a hit
-// exactly when the single-ray path does, though not always the same one.
+// a superset of the same genuine hits; ties go to the lower id). Any-hit walks take each ray's
+// entered children in the single-ray walk's order and stop at its first hit, the single-ray one.
 
 // A packet walk continues its live rays as single-ray walks once fewer than kSingleBelow are
 // left, or kSingleBelowWide for closest-hit beams wider than kWideBeam limits, which split up

@@ -780,8 +780,11 @@ inline int coherence_key(const Ray& r) {
 // with vector ORs (stream_node; 1.16-1.18x an earlier form that called the single-ray node test
 // per ray and scattered its hit bits in a scalar loop). Leaves test each ray with the single-ray
 // packet test.
-//  * Any-hit: the children go on in child order; a ray leaves the stream at its first hit, so
-//    it finds a hit exactly when the single-ray path does (not always the same one).
+//  * Any-hit: the children go on in the single-ray walk's order (the last entered slot first,
+//    then down); a ray leaves the stream at its first hit, so it stops at the single-ray path's
+//    hit, the same triangle and t. (Against the first slot first, as before: the benchmark's
+//    shadow batches 0.85-1.27x, 0.82-1.18x with the light moved to the other side; which
+//    order meets a blocker sooner depends on the scene and the light, not on the path.)
 //  * Closest hit: the children go on nearest first by the smallest entry distance of their
 //    rays; every ray keeps its own best hit (ties to the lower id), so its closest hit is the
 //    single-ray one bit for bit (the minimum over a superset of the same genuine hits). An
@@ -966,11 +969,11 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
                     break;
                 }
                 if constexpr (AnyHit) {
-                    const int c = __builtin_ctz(any);
-                    any &= any - 1;
+                    const int c = 31 - __builtin_clz(any);
+                    any &= ~(1u << c);
                     while (any) { // the others wait on the stack, in child order
-                        const int d = 31 - __builtin_clz(any);
-                        any &= ~(1u << d);
+                        const int d = __builtin_ctz(any);
+                        any &= any - 1;
                         stack[sp++] = {node.child[d].bits, child_rays[d], 0.0f};
                         prefetch_ref(bvh, node.child[d].bits);
                     }

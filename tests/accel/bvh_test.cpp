@@ -78,14 +78,19 @@ const char* to_string(IncoherentRays way) {
 }
 
 /// Every SIMD path of `bvh` against the oracle's hits `want`: single rays, closest-hit batches
-/// (by each way of tracing incoherent rays) and any-hit batches, and occluded(). With
-/// `skip_infinite`, rays whose oracle hit has t = +inf (t overflowed: which of the hits there
-/// is nearest is moot) are left out.
+/// (by each way of tracing incoherent rays) and any-hit batches, and occluded(). Any-hit
+/// queries, single or batched, must give the scalar path's single-ray any-hit bit for bit (every
+/// any-hit walk takes children in the same order). With `skip_infinite`, rays whose oracle hit
+/// has t = +inf (t overflowed: which of the hits there is nearest is moot) are left out.
 void expect_every_path_matches(Bvh& bvh, const std::vector<Ray>& rays, const std::vector<Hit>& want,
                                bool skip_infinite = false) {
     auto skipped = [&](std::size_t i) {
         return skip_infinite && want[i].found() && !std::isfinite(want[i].t);
     };
+    bvh.set_simd_path(SimdPath::Scalar);
+    std::vector<Hit> any_want(rays.size());
+    for (std::size_t i = 0; i < rays.size(); ++i)
+        any_want[i] = bvh.intersect(rays[i], Query::AnyHit);
     for (SimdPath p : supported_paths()) {
         SCOPED_TRACE(to_string(p));
         bvh.set_simd_path(p);
@@ -97,6 +102,8 @@ void expect_every_path_matches(Bvh& bvh, const std::vector<Ray>& rays, const std
             expect_same_hit(bvh.intersect(rays[i]), want[i], i);
             EXPECT_EQ(bvh.occluded(rays[i]), want[i].found()) << "ray " << i;
             EXPECT_EQ(any[i].found(), want[i].found()) << "ray " << i;
+            expect_same_hit(bvh.intersect(rays[i], Query::AnyHit), any_want[i], i);
+            expect_same_hit(any[i], any_want[i], i);
         }
         for (IncoherentRays way : kIncoherentWays) {
             SCOPED_TRACE(to_string(way));
@@ -1368,7 +1375,8 @@ TEST(Bvh, GroupedBatchesMatchSingleRaysAndTheOracle) {
     // narrow beams (fine camera rays), packet walks that hand their last rays to single-ray
     // walks for wide ones (coarse camera, shadow rays); incoherent ones (diffuse bounces,
     // random rays) through octant streams on both SIMD paths. Mixed in: invalid rays,
-    // t_min < 0, finite segments, a zero direction. Every path must give the single-ray hits.
+    // t_min < 0, finite segments, a zero direction. Every path must give the single-ray hits,
+    // any-hit ones included.
     TriangleMesh mesh = test::make_icosphere(4);
     test::append_mesh(mesh, test::make_random_triangles(7, 400));
     const Scene scene(mesh);
@@ -1425,6 +1433,9 @@ TEST(Bvh, GroupedBatchesMatchSingleRaysAndTheOracle) {
                 expect_same_hit(closest[i], reference.intersect(set[i]), i);
                 if (i % 61 == 0)
                     expect_same_hit(closest[i], oracle.intersect(set[i]), i);
+                // Any-hit groups, packets and streams take children in the single-ray walk's
+                // order, so they stop at the same first hit.
+                expect_same_hit(any[i], reference.intersect(set[i], Query::AnyHit), i);
                 ASSERT_EQ(any[i].found(), closest[i].found());
                 if (any[i].found()) {
                     ++found;

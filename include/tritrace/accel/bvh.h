@@ -68,7 +68,9 @@ public:
     /// progress callback asks to stop.
     static Bvh build(const TriangleMesh& mesh, const BvhBuildConfig& config = {});
 
-    /// Closest hit (or, with Query::AnyHit, the first hit found) in [t_min, t_max].
+    /// Closest hit (or, with Query::AnyHit, the first hit found) in [t_min, t_max]. The any-hit
+    /// walk's order is fixed by the tree, so its hit is the same for single rays and batches, on
+    /// every SIMD path and thread count.
     Hit intersect(const Ray& ray, Query q = Query::Closest) const noexcept;
     bool occluded(const Ray& ray) const noexcept { return intersect(ray, Query::AnyHit).found(); }
     /// The same for a range of rays, on the calling thread (Scene splits batches across threads).
