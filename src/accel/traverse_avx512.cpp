@@ -157,9 +157,9 @@ struct Ops : X86PacketOps {
 //    wide): a frustum walk (traverse_x86.h), where each node is tested once, against the
 //    interval hull of the group's origins and inverse directions;
 //  * wider beams (for any-hit queries up to kPacketBeam limits, fewer where leaves overlap): a
-//    packet walk, where each child
-//    box is tested against every ray by the single-ray box test and the rays that reach it go
-//    on together; a lone live ray finishes as a single-ray walk from where it is;
+//    packet walk, where each child box is tested against every ray by the single-ray box test
+//    and the rays that reach it go on together; a lone live ray finishes as a single-ray walk
+//    from where it is;
 //  * wider any-hit beams: octant streams (trace_range_groups), as packets measured slower.
 // Leaves test each triangle against the group's live rays with exactly the single-ray watertight
 // arithmetic. A ray's closest hit is therefore the single-ray one bit for bit (the minimum over

@@ -971,7 +971,7 @@ void trace_stream(const BvhView& bvh, const Ray* rays, Hit* hits, const std::uin
                 if constexpr (AnyHit) {
                     const int c = 31 - __builtin_clz(any);
                     any &= ~(1u << c);
-                    while (any) { // the others wait on the stack, in child order
+                    while (any) { // the others wait on the stack, the next highest on top
                         const int d = __builtin_ctz(any);
                         any &= any - 1;
                         stack[sp++] = {node.child[d].bits, child_rays[d], 0.0f};
