@@ -179,6 +179,10 @@ constexpr float kWideBeam = 4.0f;
 // whose groups' beams are 0.25-2 limits, gain 21-23% with all groups on streams; the surfaces'
 // overlaps, below 1, leave their choice as it was).
 constexpr float kPacketBeam = 1.0f;
+/// The widest any-hit beam a packet walk takes, in BvhView::beam_limit units (the rule above).
+inline float any_hit_packet_beam(const BvhView& bvh) {
+    return kPacketBeam / bvh.leaf_overlap;
+}
 // Nodes and leaves that at most kFewLanes live lanes of a group reach are tested ray by ray
 // (each lane against the node's eight boxes at once, as a stream's rays) and four rays at a
 // time (against a packet's four triangles), instead of one pass over all sixteen lanes per box
@@ -962,7 +966,7 @@ bool trace_group16(const BvhView& bvh, const Ray* rays, Hit* hits, Query q) {
     const float beam = group_beam(G, bvh);
     if (q == Query::Closest && beam <= 1.0f)
         trace_hull16(bvh, G, make_hull16(G), best);
-    else if (q == Query::AnyHit && !(beam * bvh.leaf_overlap <= kPacketBeam))
+    else if (q == Query::AnyHit && !(beam <= any_hit_packet_beam(bvh)))
         return false;
     else if (q == Query::AnyHit)
         trace_packet16<Ops, true>(bvh, rays, G, best, kSingleBelow);
@@ -991,7 +995,7 @@ void trace_range_groups(const BvhView& bvh, const Ray* rays, Hit* hits, std::siz
     // Any-hit groups whose first and last origins lie farther apart along some axis than the
     // widest beam a packet walk takes have at least that beam (group_beam), so they go to the
     // streams without the group's set-up.
-    const float packet_width = kPacketBeam * bvh.beam_limit / bvh.leaf_overlap;
+    const float packet_width = any_hit_packet_beam(bvh) * bvh.beam_limit;
     for (std::size_t c = 0; c < count; c += kChunk) {
         const std::size_t end = c + kChunk < count ? c + kChunk : count;
         std::size_t n_rest = 0;
