@@ -13,7 +13,8 @@
 // tree goes through the same walk: 16-wide nodes (448 bytes) made from the 8-wide tree by opening
 // the largest children while they fit (node_width16.cpp), with one 512-bit box test. The
 // library's own walk (tuned for 8-wide nodes) is timed beside them for scale, and the 8-wide walk
-// once more with leaves that store each of their (at most 8) vertices once. The walk is
+// once more with leaves that store each of their (at most 8) vertices once, and once with its
+// nodes' boxes quantised to 8 bits per plane (128-byte nodes). The walk is
 // node_width_walk.h; node_width8.cpp (AVX2) and node_width16.cpp (AVX-512F) instantiate it, and
 // this driver, built for any x86-64, calls each through one function per ray, as the library's.
 //
@@ -44,7 +45,7 @@ using namespace tritrace::bench;
 
 /// The walks compared: 4-, 8- and 16-wide nodes with packet leaves, and 8-wide nodes with the
 /// indexed leaves.
-enum Walk { k4 = 4, k8 = 8, k16 = 16, k8Indexed = 81 };
+enum Walk { k4 = 4, k8 = 8, k16 = 16, k8Indexed = 81, k8Quantized = 82 };
 
 /// The trees of one scene.
 struct Trees {
@@ -53,6 +54,7 @@ struct Trees {
     const Bvh& b8;
     std::shared_ptr<const WideIndexed> indexed;
     std::shared_ptr<const Wide16> w16; // null without AVX-512
+    std::shared_ptr<const Quantized8> quantized;
 
     Hit trace(int walk, const Ray& r, Query q, Counts* c) const {
         switch (walk) {
@@ -62,6 +64,8 @@ struct Trees {
             return trace_8(b8, r, q, c);
         case k8Indexed:
             return trace_8_indexed(*indexed, b8, r, q, c);
+        case k8Quantized:
+            return trace_8_quantized(*quantized, b8, r, q, c);
         default:
             return trace_16(*w16, b8, r, q, c);
         }
@@ -103,10 +107,12 @@ int run(int argc, char** argv) {
     if (wide16)
         widths.push_back(k16);
     widths.push_back(k8Indexed);
-    const int i16 = wide16 ? 2 : -1, iidx = static_cast<int>(widths.size()) - 1;
+    widths.push_back(k8Quantized);
+    const int i16 = wide16 ? 2 : -1, iidx = static_cast<int>(widths.size()) - 2, iq = iidx + 1;
     fmt::print("| scene | set | nodes / ray {0} | packets / ray {0} | Mrays/s {0} | 8 / 4 |{1} "
-               "8, indexed leaves: Mrays/s | against packets | library walk |\n"
-               "|---|---|---:|---:|---:|---:|{2}---:|---:|---:|\n",
+               "8, indexed leaves: Mrays/s | against packets | 8, quantised nodes: nodes / ray | "
+               "Mrays/s | against float nodes | library walk |\n"
+               "|---|---|---:|---:|---:|---:|{2}---:|---:|---:|---:|---:|---:|\n",
                wide16 ? "4 / 8 / 16" : "4 / 8", wide16 ? " 16 / 8 |" : "", wide16 ? "---:|" : "");
     for (const std::string& path : scenes) {
         auto mesh = load_mesh(path);
@@ -117,12 +123,19 @@ int run(int argc, char** argv) {
         BvhBuildConfig c4;
         c4.max_children = 4;
         const Bvh b4 = Bvh::build(*mesh, c4), b8 = Bvh::build(*mesh);
-        const Trees trees{b4, make_4_wide(b4), b8, make_indexed_leaves(b8),
-                          wide16 ? make_16_wide(b8) : nullptr};
+        const Trees trees{b4,
+                          make_4_wide(b4),
+                          b8,
+                          make_indexed_leaves(b8),
+                          wide16 ? make_16_wide(b8) : nullptr,
+                          make_quantized_8(b8)};
         const double tris = static_cast<double>(mesh->triangle_count());
-        fmt::print(stderr, "{}: node bytes per triangle: 4-wide {:.1f}, 8-wide {:.1f}{}\n", path,
-                   node_bytes(*trees.w4) / tris, b8.nodes().size() * sizeof(Bvh8Node) / tris,
-                   wide16 ? fmt::format(", 16-wide {:.1f}", node_bytes(*trees.w16) / tris) : "");
+        fmt::print(stderr,
+                   "{}: node bytes per triangle: 4-wide {:.1f}, 8-wide {:.1f}{}, 8-wide "
+                   "quantised {:.1f}\n",
+                   path, node_bytes(*trees.w4) / tris, b8.nodes().size() * sizeof(Bvh8Node) / tris,
+                   wide16 ? fmt::format(", 16-wide {:.1f}", node_bytes(*trees.w16) / tris) : "",
+                   node_bytes(*trees.quantized) / tris);
         fmt::print(stderr, "{}: {} of {} leaves in the indexed form\n", path,
                    indexed_count(*trees.indexed), leaf_count(*trees.indexed));
         const Scene scene(*mesh);
@@ -168,17 +181,19 @@ int run(int argc, char** argv) {
             std::vector<double> m;
             for (std::size_t w = 0; w < widths.size(); ++w) {
                 m.push_back(median(rate[w]));
-                if (static_cast<int>(w) == iidx)
+                if (static_cast<int>(w) >= iidx)
                     continue;
                 const char* sep = w ? " / " : "";
                 nodes += fmt::format("{}{:.1f}", sep, counts[w].nodes * per);
                 packets += fmt::format("{}{:.1f}", sep, counts[w].packets * per);
                 mrays += fmt::format("{}{:.2f}", sep, m.back());
             }
-            fmt::print("| {} | {} | {} | {} | {} | {:.2f} |{} {:.2f} | {:.2f} | {:.2f} |\n", name,
-                       to_string(kind), nodes, packets, mrays, m[1] / m[0],
+            fmt::print("| {} | {} | {} | {} | {} | {:.2f} |{} {:.2f} | {:.2f} | {:.1f} | {:.2f} | "
+                       "{:.2f} | {:.2f} |\n",
+                       name, to_string(kind), nodes, packets, mrays, m[1] / m[0],
                        i16 >= 0 ? fmt::format(" {:.2f} |", m[i16] / m[1]) : "", m[iidx],
-                       m[iidx] / m[1], median(rate[widths.size()]));
+                       m[iidx] / m[1], counts[iq].nodes * per, m[iq], m[iq] / m[1],
+                       median(rate[widths.size()]));
             std::fflush(stdout);
         }
     }

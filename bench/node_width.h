@@ -29,6 +29,14 @@ std::shared_ptr<const WideIndexed> make_indexed_leaves(const Bvh& bvh8);
 std::size_t indexed_count(const WideIndexed& w);
 std::size_t leaf_count(const WideIndexed& w);
 Hit trace_8_indexed(const WideIndexed& w, const Bvh& bvh8, const Ray& ray, Query q, Counts* counts);
+/// The 8-wide tree with each node's child boxes quantised to 8 bits per plane within the
+/// node's own box (128-byte nodes, node_width8.cpp): the node layout measured against the
+/// library's 224-byte float nodes.
+struct Quantized8;
+std::shared_ptr<const Quantized8> make_quantized_8(const Bvh& bvh8);
+std::size_t node_bytes(const Quantized8& w);
+Hit trace_8_quantized(const Quantized8& w, const Bvh& bvh8, const Ray& ray, Query q,
+                      Counts* counts);
 /// 16-wide nodes made from an 8-wide tree (node_width16.cpp; AVX-512F at run time).
 struct Wide16;
 std::shared_ptr<const Wide16> make_16_wide(const Bvh& bvh8);

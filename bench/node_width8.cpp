@@ -2,6 +2,8 @@
 // node_width's 4- and 8-wide walks (compiled for AVX2; called only where the CPU has it).
 #include "node_width_walk.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 #include <vector>
@@ -215,6 +217,132 @@ std::size_t leaf_count(const WideIndexed& w) {
 Hit trace_8_indexed(const WideIndexed& w, const Bvh& bvh8, const Ray& ray, Query q,
                     Counts* counts) {
     return walk_query<Boxes8>(bvh8.nodes().data(), w.leaves, bvh8.root(), ray, q, counts);
+}
+
+namespace {
+
+/// Eight children whose boxes are stored as 8-bit steps of a power of two (per axis) above the
+/// node's lower corner (Ylitie, Karras and Laine 2017; Embree's compressed nodes): 104 bytes
+/// used, two cache lines where the library's float node takes four. q[axis][0][i] is child i's
+/// lower plane, q[axis][1][i] its upper; origin + q * scale, in float (the product is exact),
+/// never lies inside the child's box, so a ray's box test with these planes is conservative.
+struct alignas(64) QNode8 {
+    float origin[3];
+    float scale[3]; // powers of two
+    NodeRef child[8];
+    std::uint8_t q[3][2][8];
+    std::uint32_t valid; // bit i: child i is not empty
+};
+static_assert(sizeof(QNode8) == 128);
+
+/// The plane `q` of an axis as the walk computes it.
+float dequantize(float origin, float scale, int q) {
+    return origin + static_cast<float>(q) * scale;
+}
+
+/// The 8-wide nodes quantised (same indices and child references).
+std::vector<QNode8> quantize(const Bvh& bvh) {
+    std::vector<QNode8> out(bvh.nodes().size());
+    for (std::size_t n = 0; n < out.size(); ++n) {
+        const Bvh8Node& src = bvh.nodes()[n];
+        QNode8& dst = out[n];
+        dst = QNode8{};
+        for (int i = 0; i < 8; ++i) {
+            dst.child[i] = src.child[i];
+            if (!src.child[i].empty())
+                dst.valid |= 1u << i;
+        }
+        for (int k = 0; k < 3; ++k) {
+            float lo = __builtin_inff(), hi = -__builtin_inff();
+            for (int i = 0; i < 8; ++i)
+                if (!src.child[i].empty()) {
+                    lo = std::min(lo, src.lo(k, i));
+                    hi = std::max(hi, src.hi(k, i));
+                }
+            if (!(lo <= hi)) // no child
+                lo = hi = 0;
+            // The smallest power of two whose 255 steps from lo reach hi (in float).
+            int e = 0;
+            std::frexp((hi - lo) / 255.0f, &e);
+            float scale = std::ldexp(1.0f, std::max(e, -126));
+            while (dequantize(lo, scale, 255) < hi)
+                scale *= 2;
+            if (!std::isfinite(scale) || !std::isfinite(lo))
+                throw std::runtime_error("node_width: a node's box is too large to quantise");
+            dst.origin[k] = lo;
+            dst.scale[k] = scale;
+            for (int i = 0; i < 8; ++i) {
+                if (src.child[i].empty()) {
+                    dst.q[k][0][i] = 255;
+                    dst.q[k][1][i] = 0;
+                    continue;
+                }
+                const float clo = src.lo(k, i), chi = src.hi(k, i);
+                int ql = std::clamp(static_cast<int>(std::floor((clo - lo) / scale)), 0, 255);
+                while (ql > 0 && dequantize(lo, scale, ql) > clo)
+                    --ql;
+                int qh = std::clamp(static_cast<int>(std::ceil((chi - lo) / scale)), 0, 255);
+                while (qh < 255 && dequantize(lo, scale, qh) < chi)
+                    ++qh;
+                if (dequantize(lo, scale, ql) > clo || dequantize(lo, scale, qh) < chi)
+                    throw std::runtime_error("node_width: a box does not quantise");
+                dst.q[k][0][i] = static_cast<std::uint8_t>(ql);
+                dst.q[k][1][i] = static_cast<std::uint8_t>(qh);
+            }
+        }
+    }
+    return out;
+}
+
+/// The box test of a QNode8: its planes dequantised as dequantize() does, then the library's
+/// slab test (Boxes8's operations).
+struct QBoxes8 {
+    using Node = QNode8;
+    static constexpr int kWidth = 8;
+
+    static __m256 plane(const std::uint8_t* q, float origin, float scale) {
+        const __m256 f = _mm256_cvtepi32_ps(
+            _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(q))));
+        return _mm256_add_ps(_mm256_set1_ps(origin), _mm256_mul_ps(f, _mm256_set1_ps(scale)));
+    }
+
+    static unsigned test(const Node& n, const Setup& s, float t_max, float dist[8]) {
+        __m256 t_near = _mm256_set1_ps(s.t_min), t_far = _mm256_set1_ps(t_max);
+        for (int k = 0; k < 3; ++k) {
+            const __m256 lo = plane(n.q[k][s.sign[k]], n.origin[k], n.scale[k]);
+            const __m256 hi = plane(n.q[k][1 - s.sign[k]], n.origin[k], n.scale[k]);
+            const __m256 o = _mm256_set1_ps(s.org[k]);
+            const __m256 a = _mm256_mul_ps(_mm256_sub_ps(lo, o), _mm256_set1_ps(s.inv_near[k]));
+            const __m256 b = _mm256_mul_ps(_mm256_sub_ps(hi, o), _mm256_set1_ps(s.inv_far[k]));
+            t_near = _mm256_max_ps(a, t_near);
+            t_far = _mm256_min_ps(b, t_far);
+        }
+        _mm256_storeu_ps(dist, t_near);
+        return n.valid &
+               static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, t_far, _CMP_LE_OQ)));
+    }
+};
+
+} // namespace
+
+struct Quantized8 {
+    std::vector<QNode8> nodes;
+};
+
+std::shared_ptr<const Quantized8> make_quantized_8(const Bvh& bvh8) {
+    auto w = std::make_shared<Quantized8>();
+    w->nodes = quantize(bvh8);
+    return w;
+}
+
+std::size_t node_bytes(const Quantized8& w) {
+    return w.nodes.size() * sizeof(QNode8);
+}
+
+Hit trace_8_quantized(const Quantized8& w, const Bvh& bvh8, const Ray& ray, Query q,
+                      Counts* counts) {
+    return walk_query<QBoxes8>(w.nodes.data(), PacketLeaves{bvh8.packets().data()}, bvh8.root(),
+                               ray, q, counts);
 }
 
 struct Wide4 {
