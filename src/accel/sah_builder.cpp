@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <limits>
 #if defined(__SSE2__)
@@ -54,6 +55,15 @@ constexpr int kSpatialBins = 32;
 constexpr double kSpatialBudget = 0.25;
 constexpr float kSpatialAlpha = 1e-5f;
 constexpr std::size_t kSpatialMinRefs = 16; // smaller nodes: object splits only (measured)
+// Medium builds split subtrees of at most kSweepMaxRefs references by a full SAH sweep: every
+// partition of the references sorted by centroid on each axis, where the 4-8 bins of such
+// nodes see a few. Leaves fill their 4-triangle packets better (0-4% fewer packets), and single
+// rays ran 0..+3% faster on the seven benchmark scenes (the soup +3%, the bunny +1.5..3%, the
+// sphereflake +1.6..1.8% on camera and diffuse rays), batches 0..+3.8%, for builds 1.5-5%
+// longer. With 32, the soup gained 5% but the engine lost 1.3-2.6% and builds took 4-8.5%
+// longer.
+constexpr std::size_t kSweepMaxRefs = 16;
+static_assert(kSweepMaxRefs <= 32, "the sweep's keys hold the index in 5 bits");
 
 /// A box as two 4-float vectors (the 4th lane unused), matching PrimRef's two halves so one SSE
 /// min and one max extend it. Portable loops where SSE2 is not available.
@@ -491,6 +501,12 @@ public:
             make_leaf(node, b, e, box, blk);
             return;
         }
+        // Small subtrees of Medium builds: full sweeps (one task builds them, in blk).
+        if (blk && cfg_.quality == BuildQuality::Medium && n <= kSweepMaxRefs &&
+            depth + static_cast<int>(kSweepMaxRefs) < kSahDepth) {
+            build_small(node, b, e, box, depth, blk);
+            return;
+        }
         // Small nodes get fewer bins: the sweep's fixed cost would otherwise dominate them.
         const int bins =
             static_cast<int>(std::clamp<std::size_t>(n / 2, 4, static_cast<std::size_t>(bins_)));
@@ -564,6 +580,124 @@ public:
             build(left, lb, le, rb, lbox, lcbox, depth + 1, blk);
             build(left + 1, rb, re, rx, rbox, rcbox, depth + 1, blk);
         }
+    }
+
+    // ---- small subtrees: full sweeps ---------------------------------------------------------
+
+    /// A subtree's references (at most kSweepMaxRefs) and their orders by centroid on each axis
+    /// (indices into refs; ties by index). Each node owns the same range [lo, hi) of all three
+    /// orders: a split partitions the other two orders stably, so both sides stay sorted.
+    struct SmallSet {
+        PrimRef refs[kSweepMaxRefs];
+        std::uint8_t order[3][kSweepMaxRefs];
+        std::uint8_t left[kSweepMaxRefs]; // scratch of a split: 1 for the left side
+    };
+
+    /// The subtree of refs [b, e) (at most kSweepMaxRefs), every split the cheapest partition
+    /// of a sorted order (the SAH as in build(), with exact boxes).
+    void build_small(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, int depth,
+                     Block* blk) {
+        const std::size_t n = e - b;
+        SmallSet s;
+        std::copy(refs_.data() + b, refs_.data() + e, s.refs);
+        for (int a = 0; a < 3; ++a) {
+            // Keys: the centroid as an order-preserving integer, its lowest 5 bits replaced by
+            // the index (a total order, so every way of sorting gives this one; centroids
+            // within 2^-19 of each other count as equal), sorted by rank: each key's position
+            // is the number of smaller ones (no branch; the loop vectorises).
+            std::int32_t key[kSweepMaxRefs];
+            for (std::size_t i = 0; i < n; ++i) {
+                const float c = s.refs[i].centroid2(a) + 0.0f; // -0 as +0
+                std::uint32_t u;
+                std::memcpy(&u, &c, sizeof u);
+                u = (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+                key[i] = static_cast<std::int32_t>(((u & ~31u) | static_cast<std::uint32_t>(i)) ^
+                                                   0x80000000u);
+            }
+            for (std::size_t i = 0; i < n; ++i) {
+                const std::int32_t k = key[i];
+                std::uint32_t rank = 0;
+                for (std::size_t j = 0; j < n; ++j)
+                    rank += key[j] < k;
+                s.order[a][rank] = static_cast<std::uint8_t>(i);
+            }
+        }
+        build_small(s, node, 0, n, b, box, depth, blk);
+    }
+
+    /// Node `node` over entries [lo, hi) of s's orders, whose references go to
+    /// refs_[b + lo, b + hi).
+    void build_small(SmallSet& s, std::uint32_t node, std::size_t lo, std::size_t hi, std::size_t b,
+                     const Box4& box, int depth, Block* blk) {
+        const std::size_t n = hi - lo;
+        auto leaf = [&] {
+            for (std::size_t k = lo; k < hi; ++k)
+                refs_[b + k] = s.refs[s.order[0][k]];
+            make_leaf(node, b + lo, b + hi, box, blk);
+        };
+        if (n <= 1 || (n <= 4 && n <= max_leaf_ && cfg_.traversal_cost >= 1.0f)) {
+            leaf();
+            return;
+        }
+        // The sweep: on each axis, every split after the i-th reference of its order.
+        int axis = -1;
+        std::size_t mid = 0;
+        float best = std::numeric_limits<float>::infinity();
+        float right_cost[kSweepMaxRefs];
+        for (int a = 0; a < 3; ++a) {
+            const std::uint8_t* o = s.order[a] + lo;
+            Box4 acc = Box4::empty();
+            for (std::size_t i = n - 1; i > 0; --i) {
+                acc.extend(s.refs[o[i]]);
+                right_cost[i] = acc.half_area() * packets(n - i);
+            }
+            Box4 left = Box4::empty();
+            for (std::size_t i = 1; i < n; ++i) {
+                left.extend(s.refs[o[i - 1]]);
+                const float cost = left.half_area() * packets(i) + right_cost[i];
+                if (cost < best) {
+                    best = cost;
+                    axis = a;
+                    mid = i;
+                }
+            }
+        }
+        const float area = box.half_area();
+        const float split_cost = cfg_.traversal_cost + (area > 0 ? best / area : packets(n));
+        if (n <= max_leaf_ && (axis < 0 || packets(n) <= split_cost)) {
+            leaf();
+            return;
+        }
+        if (axis < 0) { // no finite cost (NaN areas): halve
+            axis = 0;
+            mid = n / 2;
+        }
+        // Both sides' boxes, and the other orders partitioned stably.
+        Box4 lbox = Box4::empty(), rbox = Box4::empty();
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::uint8_t r = s.order[axis][lo + i];
+            s.left[r] = i < mid;
+            (i < mid ? lbox : rbox).extend(s.refs[r]);
+        }
+        for (int a = 0; a < 3; ++a) {
+            if (a == axis)
+                continue;
+            std::uint8_t tmp[kSweepMaxRefs];
+            std::size_t l = 0, r = mid;
+            for (std::size_t i = lo; i < hi; ++i) {
+                const std::uint8_t x = s.order[a][i];
+                tmp[s.left[x] ? l++ : r++] = x;
+            }
+            std::copy(tmp, tmp + n, s.order[a] + lo);
+        }
+        const std::uint32_t left = allocate_pair(blk);
+        Bvh2Node& out = nodes_[node];
+        box.store(out);
+        out.first = left;
+        out.count = 0;
+        ++blk->inner;
+        build_small(s, left, lo, lo + mid, b, lbox, depth + 1, blk);
+        build_small(s, left + 1, lo + mid, hi, b, rbox, depth + 1, blk);
     }
 
     // ---- spatial splits --------------------------------------------------------------------
