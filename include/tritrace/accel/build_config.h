@@ -8,8 +8,9 @@
 
 namespace tritrace {
 
-/// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16 and
-/// pre-splitting (presplit_budget below), High 64
+/// Build presets, all top-down binned SAH: Fast uses 8 bins, Medium (the default) 16,
+/// pre-splitting (presplit_budget below) and a full SAH sweep in subtrees of at most 16
+/// triangles, High 64
 /// and spatial splits (SBVH: triangles split at bin planes where children would overlap, up to
 /// 25% more references). High builds 10-20x slower than Medium and pays off on scenes of long or
 /// overlapping triangles (docs/benchmarks.md).
