@@ -452,6 +452,21 @@ public:
         return left;
     }
 
+    /// Makes `node` an inner node over `box`; returns the slot of its left child (the right
+    /// one is the next).
+    std::uint32_t make_inner(std::uint32_t node, const Box4& box, Block* blk) {
+        const std::uint32_t left = allocate_pair(blk);
+        Bvh2Node& out = nodes_[node];
+        box.store(out);
+        out.first = left;
+        out.count = 0;
+        if (blk)
+            ++blk->inner;
+        else
+            inner_.fetch_add(1);
+        return left;
+    }
+
     void make_leaf(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, Block* blk) {
         Bvh2Node& out = nodes_[node];
         box.store(out);
@@ -563,15 +578,7 @@ public:
             rb = mid + slack;
             re = e + slack;
         }
-        const std::uint32_t left = allocate_pair(blk);
-        Bvh2Node& out = nodes_[node];
-        box.store(out);
-        out.first = left;
-        out.count = 0;
-        if (blk)
-            ++blk->inner;
-        else
-            inner_.fetch_add(1);
+        const std::uint32_t left = make_inner(node, box, blk);
         if (!blk)
             tbb::parallel_invoke(
                 [&] { build(left, lb, le, rb, lbox, lcbox, depth + 1, nullptr); },
@@ -690,12 +697,7 @@ public:
             }
             std::copy(tmp, tmp + n, s.order[a] + lo);
         }
-        const std::uint32_t left = allocate_pair(blk);
-        Bvh2Node& out = nodes_[node];
-        box.store(out);
-        out.first = left;
-        out.count = 0;
-        ++blk->inner;
+        const std::uint32_t left = make_inner(node, box, blk);
         build_small(s, left, lo, lo + mid, b, lbox, depth + 1, blk);
         build_small(s, left + 1, lo + mid, hi, b, rbox, depth + 1, blk);
     }
