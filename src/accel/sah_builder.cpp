@@ -488,6 +488,19 @@ public:
     /// (as Embree's "block size"): this fills the SIMD lanes and keeps leaves few.
     static float packets(std::size_t n) { return static_cast<float>((n + 3) / 4); }
 
+    /// A node of n references needs no split search: at most one, or one packet's worth, where
+    /// a leaf costs one packet test and any split at least the traversal cost.
+    bool leaf_without_search(std::size_t n) const {
+        return n <= 1 || (n <= 4 && n <= max_leaf_ && cfg_.traversal_cost >= 1.0f);
+    }
+    /// The SAH's choice: a leaf when n fits one and no split was found (`split` false) or the
+    /// best split's cost (area * packets summed over its sides) is no lower than the leaf's.
+    bool leaf_is_cheaper(std::size_t n, bool split, float cost, const Box4& box) const {
+        const float area = box.half_area();
+        const float split_cost = cfg_.traversal_cost + (area > 0 ? cost / area : packets(n));
+        return n <= max_leaf_ && (!split || packets(n) <= split_cost);
+    }
+
     /// Node `node` over refs [b, e), which may grow into [e, x) by spatial splits.
     void build(std::uint32_t node, std::size_t b, std::size_t e, std::size_t x, const Box4& box,
                const Box4& cbox, int depth, Block* blk) {
@@ -506,20 +519,15 @@ public:
             return;
         }
         const std::size_t n = e - b;
-        if (n <= 1) {
+        if (leaf_without_search(n)) {
             make_leaf(node, b, e, box, blk);
             return;
         }
-        // One packet's worth: a leaf costs one packet test, any split at least the traversal
-        // cost, so with a traversal cost of 1 or more there is nothing to search.
-        if (n <= 4 && n <= max_leaf_ && cfg_.traversal_cost >= 1.0f) {
-            make_leaf(node, b, e, box, blk);
-            return;
-        }
-        // Small subtrees of Medium builds: full sweeps (one task builds them, in blk).
+        // Small subtrees of Medium builds: full sweeps (one task builds them, in blk; at most
+        // kSweepMaxRefs - 1 levels more, so the depth cap still holds).
         if (blk && cfg_.quality == BuildQuality::Medium && n <= kSweepMaxRefs &&
             depth + static_cast<int>(kSweepMaxRefs) < kSahDepth) {
-            build_small(node, b, e, box, depth, blk);
+            build_small(node, b, e, box, blk);
             return;
         }
         // Small nodes get fewer bins: the sweep's fixed cost would otherwise dominate them.
@@ -542,9 +550,7 @@ public:
                 spatial.axis = -1; // not better, or no room for the extra references
         }
         const float best_cost = spatial.axis >= 0 ? spatial.cost : split.cost;
-        const float area = box.half_area();
-        const float split_cost = cfg_.traversal_cost + (area > 0 ? best_cost / area : packets(n));
-        if (n <= max_leaf_ && ((split.axis < 0 && spatial.axis < 0) || packets(n) <= split_cost)) {
+        if (leaf_is_cheaper(n, split.axis >= 0 || spatial.axis >= 0, best_cost, box)) {
             make_leaf(node, b, e, box, blk);
             return;
         }
@@ -602,7 +608,7 @@ public:
 
     /// The subtree of refs [b, e) (at most kSweepMaxRefs), every split the cheapest partition
     /// of a sorted order (the SAH as in build(), with exact boxes).
-    void build_small(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box, int depth,
+    void build_small(std::uint32_t node, std::size_t b, std::size_t e, const Box4& box,
                      Block* blk) {
         const std::size_t n = e - b;
         SmallSet s;
@@ -629,20 +635,20 @@ public:
                 s.order[a][rank] = static_cast<std::uint8_t>(i);
             }
         }
-        build_small(s, node, 0, n, b, box, depth, blk);
+        build_small(s, node, 0, n, b, box, blk);
     }
 
     /// Node `node` over entries [lo, hi) of s's orders, whose references go to
     /// refs_[b + lo, b + hi).
     void build_small(SmallSet& s, std::uint32_t node, std::size_t lo, std::size_t hi, std::size_t b,
-                     const Box4& box, int depth, Block* blk) {
+                     const Box4& box, Block* blk) {
         const std::size_t n = hi - lo;
         auto leaf = [&] {
             for (std::size_t k = lo; k < hi; ++k)
                 refs_[b + k] = s.refs[s.order[0][k]];
             make_leaf(node, b + lo, b + hi, box, blk);
         };
-        if (n <= 1 || (n <= 4 && n <= max_leaf_ && cfg_.traversal_cost >= 1.0f)) {
+        if (leaf_without_search(n)) {
             leaf();
             return;
         }
@@ -669,9 +675,7 @@ public:
                 }
             }
         }
-        const float area = box.half_area();
-        const float split_cost = cfg_.traversal_cost + (area > 0 ? best / area : packets(n));
-        if (n <= max_leaf_ && (axis < 0 || packets(n) <= split_cost)) {
+        if (leaf_is_cheaper(n, axis >= 0, best, box)) {
             leaf();
             return;
         }
@@ -698,8 +702,8 @@ public:
             std::copy(tmp, tmp + n, s.order[a] + lo);
         }
         const std::uint32_t left = make_inner(node, box, blk);
-        build_small(s, left, lo, lo + mid, b, lbox, depth + 1, blk);
-        build_small(s, left + 1, lo + mid, hi, b, rbox, depth + 1, blk);
+        build_small(s, left, lo, lo + mid, b, lbox, blk);
+        build_small(s, left + 1, lo + mid, hi, b, rbox, blk);
     }
 
     // ---- spatial splits --------------------------------------------------------------------
