@@ -26,7 +26,7 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build build
 shared=../shared
 scenes=("$shared/scenes/bunny.obj" "$shared/scenes/cylinder_engine.obj" "$shared/scenes/suzanne_subdiv.obj")
-repeat=5
+repeat=11
 if [[ $quick == 0 ]]; then
   gen=build/gen_scenes
   cmake -S "$shared/tools/gen_scenes" -B "$gen" -DCMAKE_BUILD_TYPE=Release >/dev/null
