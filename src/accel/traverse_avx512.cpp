@@ -470,7 +470,11 @@ struct Rays16 {
 
 /// The watertight test in 16 lanes, operation for operation as WatertightKernel<float> and the
 /// 4-lane packet test: the lanes of `active` that hit with t in [tmin, tmax], their t in `t`,
-/// and (where some lane hits) u and v.
+/// and (where some lane hits) u and v. EarlyOut: return as soon as no lane is inside the three
+/// edges, which pays for coherent rays (a group's lanes pass or fail together, so the jump is
+/// predicted) and not for incoherent ones (the four-ray leaf tests of streams: shadow batches
+/// +3..7%, diffuse +1.5..4% without it).
+template <bool EarlyOut = true>
 inline unsigned watertight16(const Corners16& k, const Rays16& r, unsigned active, __m512& t,
                              __m512& u, __m512& v) {
     const __m512 ax = _mm512_sub_ps(k.a[0], _mm512_mul_ps(r.sx, k.a[2]));
@@ -503,7 +507,7 @@ inline unsigned watertight16(const Corners16& k, const Rays16& r, unsigned activ
                                               _mm512_xor_si512(iu, _mm512_castps_si512(W)));
         inside = _mm512_testn_epi32_mask(mixed, _mm512_set1_epi32(INT32_MIN)) & active;
     }
-    if (!inside)
+    if (EarlyOut && !inside)
         return 0;
     const __m512 det = _mm512_add_ps(_mm512_add_ps(U, V), W);
     const __m512 T = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(U, _mm512_mul_ps(r.sz, k.a[2])),
@@ -642,7 +646,7 @@ inline std::uint32_t four_ray_leaf(const TriPacket4* pk, std::uint32_t count, st
             Corners16 c;
             corners(pk[k], org, c);
             __m512 t, u, v;
-            const unsigned ok = watertight16(c, r, lanes, t, u, v);
+            const unsigned ok = watertight16<false>(c, r, lanes, t, u, v);
             if (!ok)
                 continue;
             const std::uint32_t now =

@@ -230,9 +230,11 @@ struct X86PacketOps {
         } else {
             outside = _mm_or_ps(_mm_xor_ps(U, V), _mm_xor_ps(U, W));
         }
-        // Most packets fail here: skip the division when no lane is inside all three edges.
-        if (_mm_movemask_ps(outside) == 0xF)
-            return 0;
+        // No early return where every lane is outside (most packets): about 4 in 10 packets a
+        // diffuse or shadow ray tests pass the edges, so a jump on it is a coin the predictor
+        // loses, on the walk's critical path; the division costs less. (Single rays, against
+        // the early return: diffuse +3..8%, shadow +1..9%, camera rays -2..0%; bench/ab.sh,
+        // docs/benchmarks.md.)
         const __m128 det = _mm_add_ps(_mm_add_ps(U, V), W);
         const __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(U, _mm_mul_ps(g.sz, a_kz)),
                                                _mm_mul_ps(V, _mm_mul_ps(g.sz, b_kz))),
