@@ -294,11 +294,12 @@ struct Walker {
             return pop<AnyHit>();
         const int first = __builtin_ctz(m);
         m &= m - 1;
-        if (!m) { // one child: descend without touching the stack
-            ref = node.child[first].bits;
-            return true;
-        }
-        if constexpr (AnyHit) { // in child order; the last goes on without the stack
+        if constexpr (AnyHit) {
+            if (!m) { // one child: descend without touching the stack
+                ref = node.child[first].bits;
+                return true;
+            }
+            // in child order; the last goes on without the stack
             stack[sp++] = {node.child[first].bits, 0.0f};
             while (m & (m - 1)) {
                 const int i = __builtin_ctz(m);
@@ -309,28 +310,38 @@ struct Walker {
             prefetch_next_pops(bvh);
             return true;
         } else {
-            const int second = __builtin_ctz(m);
-            m &= m - 1;
-            if (!m) { // two children, the most common case: push the far one
-                const bool swap = dist[second] < dist[first];
+            // One or two children (most nodes) take one path: the jump on which of the two it
+            // is was the walk's most mispredicted one on incoherent rays (callgrind's branch
+            // simulation: 3.5 a sphereflake diffuse ray). With one child, `far` is the near
+            // one again, written above the stack's top without counting. (Single rays against
+            // a path each, bench/ab.sh: diffuse +0..6%, camera rays -1.5..-3%, whose jumps the
+            // predictor learns.)
+            if (!(m & (m - 1))) {
+                const int second = m ? __builtin_ctz(m) : first;
+                // The distances compared as integers: the same order for those >= 0 (nearly
+                // every ray's; a negative one only costs time), and a shorter step before the
+                // near/far jump resolves (+0.6..1.3%).
+                std::int32_t d_first, d_second;
+                __builtin_memcpy(&d_first, &dist[first], 4);
+                __builtin_memcpy(&d_second, &dist[second], 4);
+                const bool swap = d_second < d_first;
                 const int near = swap ? second : first, far = swap ? first : second;
-                stack[sp++] = {node.child[far].bits, dist[far]};
+                stack[sp] = {node.child[far].bits, dist[far]};
+                sp += m != 0;
                 prefetch_ref(bvh, node.child[far].bits);
                 ref = node.child[near].bits;
                 return true;
             }
+            m |= 1u << first; // three to eight children
             if constexpr (requires { Ops::push_all_but_nearest(stack, sp, node, dist, m); }) {
-                m |= (1u << first) | (1u << second);
                 ref = Ops::push_all_but_nearest(stack, sp, node, dist, m);
-                prefetch_next_pops(bvh);
-                return true;
+            } else {
+                push_far_to_near(stack, sp, node, dist, first, m & (m - 1));
+                ref = stack[--sp].ref;
             }
-            m |= 1u << second;
-            push_far_to_near(stack, sp, node, dist, first, m);
+            prefetch_next_pops(bvh);
+            return true;
         }
-        ref = stack[--sp].ref;
-        prefetch_next_pops(bvh);
-        return true;
     }
 };
 
