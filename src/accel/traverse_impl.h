@@ -318,6 +318,11 @@ struct Walker {
             // predictor learns.)
             if (!(m & (m - 1))) {
                 const int second = m ? __builtin_ctz(m) : first;
+                // Both children start loading before the near/far jump, so that a mispredicted
+                // one does not hold up the near child's load (+0.9% on average, 10 of 12
+                // readings above 1; only the far one: the two paths' way).
+                prefetch_ref(bvh, node.child[first].bits);
+                prefetch_ref(bvh, node.child[second].bits);
                 // The distances compared as integers: the same order for those >= 0 (nearly
                 // every ray's; a negative one only costs time), and a shorter step before the
                 // near/far jump resolves (+0.6..1.3%).
@@ -328,7 +333,6 @@ struct Walker {
                 const int near = swap ? second : first, far = swap ? first : second;
                 stack[sp] = {node.child[far].bits, dist[far]};
                 sp += m != 0;
-                prefetch_ref(bvh, node.child[far].bits);
                 ref = node.child[near].bits;
                 return true;
             }
