@@ -21,6 +21,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
 endif()
 find_package(embree 3 QUIET)
 if(embree_FOUND)
+  # One single-ray pass for valgrind's simulators (bench/jump_sim.sh).
+  add_executable(jump_sim jump_sim.cpp)
+  target_link_libraries(jump_sim PRIVATE tritrace embree)
   add_executable(compare_embree compare_embree.cpp)
   target_link_libraries(compare_embree PRIVATE tritrace embree fmt::fmt nlohmann_json::nlohmann_json)
   if(TARGET tritrace_test_support) # for --leaks: the watertightness tests' spheres and targets
